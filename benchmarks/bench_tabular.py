@@ -19,12 +19,12 @@ import time
 import gymnasium as gym
 import numpy as np
 
+from rlbook.rollout import train_seeds
 from rlbook.tabular import (
     ExpectedSarsaAgent,
     QLearningAgent,
     SarsaAgent,
     train,
-    train_runs,
 )
 
 REPEATS = 5
@@ -68,7 +68,7 @@ def train_rate(env_id: str, cls: type, seed: int) -> float:
         seed=seed,
     )
     start = time.perf_counter()
-    log = train(env, agent, cfg["episodes"], seed=seed)
+    log = train(env, agent, cfg["episodes"], seed=seed).history
     return int(log["length"].sum()) / (time.perf_counter() - start)
 
 
@@ -76,12 +76,14 @@ def cliff_experiment() -> float:
     """Seconds for chapter 4's comparison: 3 methods x 20 runs x 500 episodes."""
     start = time.perf_counter()
     for cls in AGENTS.values():
-        train_runs(
+        train_seeds(
+            train,
             lambda: gym.make("CliffWalking-v1"),
-            lambda s, cls=cls: cls(48, 4, alpha=0.5, gamma=1.0, epsilon=0.1, seed=s),
-            runs=20,
+            range(20),
+            agent=lambda s, cls=cls: cls(
+                48, 4, alpha=0.5, gamma=1.0, epsilon=0.1, seed=s
+            ),
             episodes=500,
-            seed=0,
         )
     return time.perf_counter() - start
 

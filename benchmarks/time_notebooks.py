@@ -2,8 +2,10 @@
 
 Each notebook is executed in a fresh kernel with nbclient (as nbval does), from its
 own folder. Prints the median of ``--repeat`` runs per notebook, its ratio to the
-kernel start-up baseline measured in the same run, and the course total. Goals: each
-chapter under 60 s on a 2-core machine, the course under 5 minutes.
+kernel start-up baseline measured in the same run, the course total and the
+machine's calibration figure (``rlbook.timing``). Goals on the reference machine
+(calibration about 25 ms): each chapter under 30 s, the course under 4 minutes; the
+times printed are also scaled to that machine by the calibration ratio.
 
 Run: ``python benchmarks/time_notebooks.py [--repeat 3]``.
 """
@@ -15,6 +17,8 @@ from pathlib import Path
 
 import nbformat
 from nbclient import NotebookClient
+
+from rlbook.timing import REFERENCE_MS, calibration_line, calibration_ms
 
 NOTEBOOKS = Path(__file__).parents[1] / "notebooks"
 
@@ -33,7 +37,9 @@ def main():
     args = parser.parse_args()
     empty = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("1")])
     base = statistics.median(run(empty, NOTEBOOKS) for _ in range(args.repeat))
-    print(f"{'notebook':40s} {'seconds':>8s} {'x empty':>8s}")
+    print(calibration_line())
+    scale = REFERENCE_MS / calibration_ms()
+    print(f"{'notebook':40s} {'seconds':>8s} {'x empty':>8s} {'at ref.':>8s}")
     print(f"{'(empty notebook: kernel start-up)':40s} {base:8.1f} {1:8.1f}")
     total = 0.0
     for path in sorted(NOTEBOOKS.glob("[0-9][0-9]_*.ipynb")):
@@ -43,12 +49,13 @@ def main():
         ]
         t = statistics.median(times)
         total += t
-        flag = "" if t < 60 else "  OVER 60 s"
-        print(f"{path.name:40s} {t:8.1f} {t / base:8.1f}{flag}")
+        flag = "" if t * scale <= 30 else "  OVER 30 s at the reference"
+        print(f"{path.name:40s} {t:8.1f} {t / base:8.1f} {t * scale:8.1f}{flag}")
     print(
-        f"{'course total':40s} {total:8.1f} {total / base:8.1f}"
-        + ("" if total < 300 else "  OVER 5 min")
+        f"{'course total':40s} {total:8.1f} {total / base:8.1f} {total * scale:8.1f}"
+        + ("" if total * scale <= 240 else "  OVER 4 min at the reference")
     )
+    print(calibration_line())
 
 
 if __name__ == "__main__":

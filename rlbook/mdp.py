@@ -21,6 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from rlbook._validate import check_index
+
 __all__ = [
     "TabularMDP",
     "Trajectory",
@@ -336,21 +338,6 @@ def _reachable(P: np.ndarray, terminal: np.ndarray, start: Any) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------- policies
-def check_index(value: Any, n: int, name: str) -> int:
-    """Return ``value`` as an int in ``[0, n)``, or raise a ``ValueError`` naming it.
-
-    Used for states and actions throughout (chapters 2-4); bools and floats are
-    rejected rather than silently converted.
-    """
-    if type(value) is int and 0 <= value < n:  # the fast, common case
-        return value
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"{name} must be an integer in [0, {n - 1}], got {value!r}")
-    if not 0 <= int(value) < n:
-        raise ValueError(f"{name} = {int(value)} is out of range [0, {n - 1}]")
-    return int(value)
-
-
 def uniform_random_policy(mdp: TabularMDP) -> np.ndarray:
     """The equiprobable policy ``pi[s, a] = 1 / A`` as an ``(S, A)`` array."""
     return np.full((mdp.n_states, mdp.n_actions), 1.0 / mdp.n_actions)

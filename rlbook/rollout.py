@@ -1,9 +1,17 @@
-"""The episode loop every learner and chapter shares (chapters 4-7).
+"""What every learner shares: the agent protocol, the episode loop, the result type
+(chapters 1 and 4-8).
 
-An *agent* here is anything with ``greedy_action(state) -> action`` (and, to run it
-with exploration, ``choose_action(state) -> action``): the tabular agents of
-:mod:`rlbook.tabular`, a fixed policy (:class:`rlbook.tabular.PolicyAgent`), and the
-DQN and policy-gradient agents of later chapters. Nothing is learned here.
+An *agent* is anything with ``greedy_action(state) -> action`` (and, to run it with
+exploration, ``choose_action(state) -> action``): the :class:`Agent` protocol. The
+tabular agents of :mod:`rlbook.tabular`, a fixed policy (:class:`PolicyAgent`), the
+DQN agent of :mod:`rlbook.dqn` and the policy-gradient agents of :mod:`rlbook.pg`
+all are. Nothing is learned here.
+
+Every training function returns a :class:`TrainingRun` ``(agent, history)``, whose
+``history`` is a DataFrame with one row per episode and at least the columns
+:data:`HISTORY_COLUMNS` (``episode, step, return, length, terminated``; ``step`` is
+the cumulative number of environment steps at the episode's end), so one plotting
+helper and :func:`train_seeds` serve every learner.
 
 Seeding: episode ``i`` of :func:`evaluate` starts from ``env.reset(seed=seed + i)``, so
 two agents evaluated with the same ``seed`` meet the same start states and the same
@@ -12,11 +20,86 @@ environment randomness as long as they act alike.
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from functools import partial
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
+import pandas as pd
 
-__all__ = ["EpisodeResult", "evaluate", "run_episode"]
+from rlbook._parallel import parallel_map
+from rlbook._validate import check_index, check_int, check_seed
+
+__all__ = [
+    "HISTORY_COLUMNS",
+    "Agent",
+    "EpisodeResult",
+    "PolicyAgent",
+    "SeedRuns",
+    "TrainingRun",
+    "evaluate",
+    "make_history",
+    "run_episode",
+    "train_seeds",
+]
+
+#: the columns every training history has, in this order (learners add their own)
+HISTORY_COLUMNS = ("episode", "step", "return", "length", "terminated")
+
+
+class Agent(Protocol):
+    """What :func:`run_episode` and :func:`evaluate` need of an agent.
+
+    ``greedy_action`` is the learned policy without exploration (deterministic: it
+    draws no random numbers, so evaluating an agent never changes its training);
+    ``choose_action`` is the behaviour policy used while learning.
+    """
+
+    def greedy_action(self, state: Any) -> Any: ...
+
+    def choose_action(self, state: Any) -> Any: ...
+
+
+class PolicyAgent:
+    """A fixed deterministic tabular policy dressed as an :class:`Agent`, so
+    :func:`run_episode` can run it (chapter 1's robot, chapter 4's DP optimum).
+
+    Parameters
+    ----------
+    policy : array_like of int, shape (S,)
+        ``policy[s]`` is the action in state ``s``.
+
+    Raises
+    ------
+    ValueError
+        ``policy`` not a 1-D array of ints, or any entry negative (actions are
+        ``0 .. A-1``); :meth:`greedy_action` for a state out of range. An action
+        too large for the environment is caught by :func:`run_episode`, which checks
+        every action against ``env.action_space``.
+
+    Examples
+    --------
+    >>> PolicyAgent([1, 0, 2]).greedy_action(2)
+    2
+    """
+
+    def __init__(self, policy: Any) -> None:
+        pi = np.asarray(policy)
+        if pi.ndim != 1 or not np.issubdtype(pi.dtype, np.integer):
+            raise ValueError(f"policy must be a 1-D array of int actions, got {pi!r}")
+        if pi.size and pi.min() < 0:
+            s = int(np.flatnonzero(pi < 0)[0])
+            raise ValueError(f"policy[{s}] = {int(pi[s])} is not an action (< 0)")
+        self.policy = pi.copy()
+        self._list = pi.tolist()
+
+    def greedy_action(self, state: int) -> int:
+        """``policy[state]``."""
+        return self._list[check_index(state, len(self._list), "state")]
+
+    choose_action = greedy_action
+
 
 #: step cap for environments without a time limit (CliffWalking has none)
 DEFAULT_MAX_STEPS = 10_000
@@ -47,17 +130,9 @@ class EpisodeResult(NamedTuple):
     states: list | None = None
 
 
-def _check_int(value: Any, name: str, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"{name} must be an integer, got {value!r}")
-    if value < low:
-        raise ValueError(f"{name} must be >= {low}, got {value}")
-    return int(value)
-
-
 def _max_steps(env: Any, max_steps: int | None) -> int:
     if max_steps is not None:
-        return _check_int(max_steps, "max_steps", 1)
+        return check_int(max_steps, "max_steps", low=1)
     spec = getattr(env, "spec", None)
     limit = getattr(spec, "max_episode_steps", None)
     return DEFAULT_MAX_STEPS if limit is None else int(limit)
@@ -132,8 +207,7 @@ def run_episode(
     the start, so only the step cap ends the episode.
 
     >>> import gymnasium as gym
-    >>> from rlbook.tabular import PolicyAgent
-    >>> right = PolicyAgent([1] * 48)
+        >>> right = PolicyAgent([1] * 48)
     >>> res = run_episode(right, gym.make("CliffWalking-v1"), seed=0, max_steps=5)
     >>> res.episode_return, res.length, res.terminated, res.truncated
     (-500.0, 5, False, True)
@@ -143,7 +217,7 @@ def run_episode(
     if not callable(act):
         raise ValueError(f"agent must have a {name}(state) method")
     if seed is not None:
-        seed = _check_int(seed, "seed", 0)
+        seed = check_seed(seed)
     limit = _max_steps(env, max_steps)
     check = _action_checker(env)
     s, _ = env.reset(seed=seed)
@@ -192,15 +266,231 @@ def evaluate(
     Examples
     --------
     >>> import gymnasium as gym
-    >>> from rlbook.tabular import PolicyAgent
-    >>> env = gym.make("FrozenLake-v1", is_slippery=False)
+        >>> env = gym.make("FrozenLake-v1", is_slippery=False)
     >>> path = PolicyAgent([2, 2, 1, 0, 1, 0, 1, 0, 2, 2, 1, 0, 0, 2, 2, 0])
     >>> evaluate(path, env, episodes=3)       # RIGHT, RIGHT, DOWN ... to the goal
     1.0
     """
-    episodes = _check_int(episodes, "episodes", 1)
-    seed = _check_int(seed, "seed", 0)
+    episodes = check_int(episodes, "episodes", low=1)
+    seed = check_seed(seed)
     total = 0.0
     for i in range(episodes):
         total += run_episode(agent, env, seed + i, True, max_steps).episode_return
     return total / episodes
+
+
+# ------------------------------------------------------------ training results
+def make_history(
+    returns: Sequence[float],
+    lengths: Sequence[int],
+    terminated: Sequence[bool],
+    **extra: Sequence[Any],
+) -> pd.DataFrame:
+    """The per-episode history every training function returns.
+
+    Parameters
+    ----------
+    returns, lengths, terminated : sequences, one entry per episode
+        Undiscounted return, number of steps, and whether the environment ended the
+        episode (False: truncated by a time limit or a step cap).
+    **extra : sequences of the same length
+        Learner-specific columns (``epsilon``, ``loss`` ...), appended in order.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`HISTORY_COLUMNS` then ``extra``: ``episode`` counts from 0 and
+        ``step`` is the cumulative number of environment steps at each episode's end.
+
+    Raises
+    ------
+    ValueError
+        Columns of different lengths, a negative length, or an extra column that
+        reuses a shared name.
+
+    Examples
+    --------
+    >>> h = make_history([1.0, 3.0], [1, 3], [True, False], epsilon=[0.5, 0.25])
+    >>> h.columns.tolist(), h["step"].tolist()
+    (['episode', 'step', 'return', 'length', 'terminated', 'epsilon'], [1, 4])
+    """
+    lengths_arr = np.asarray(lengths, dtype=np.int64)
+    n = lengths_arr.size
+    for name in extra:
+        if name in HISTORY_COLUMNS:
+            raise ValueError(f"extra column {name!r} clashes with a shared column")
+    for name, col in {"returns": returns, "terminated": terminated, **extra}.items():
+        if len(col) != n:
+            raise ValueError(
+                f"{name} has {len(col)} entries but lengths has {n}: one per episode"
+            )
+    if n and lengths_arr.min() < 0:
+        raise ValueError(f"lengths must be >= 0, got {int(lengths_arr.min())}")
+    frame = {
+        "episode": np.arange(n, dtype=np.int64),
+        "step": np.cumsum(lengths_arr),
+        "return": np.asarray(returns, dtype=float),
+        "length": lengths_arr,
+        "terminated": np.asarray(terminated, dtype=bool),
+    }
+    frame.update({k: np.asarray(v) for k, v in extra.items()})
+    return pd.DataFrame(frame)
+
+
+def _check_history(history: Any) -> pd.DataFrame:
+    if not isinstance(history, pd.DataFrame):
+        raise ValueError(
+            f"history must be a pandas DataFrame, got {type(history).__name__}"
+        )
+    missing = [c for c in HISTORY_COLUMNS if c not in history.columns]
+    if missing:
+        raise ValueError(
+            f"history lacks the column(s) {', '.join(missing)}; every history has "
+            f"{', '.join(HISTORY_COLUMNS)} (use rlbook.rollout.make_history)"
+        )
+    return history
+
+
+@dataclass(frozen=True)
+class TrainingRun:
+    """What every training function returns (chapters 4-8).
+
+    Attributes
+    ----------
+    agent : Agent
+        The trained agent (``greedy_action`` / ``choose_action``).
+    history : pandas.DataFrame
+        One row per episode: ``episode, step, return, length, terminated`` and the
+        learner's own columns (:func:`make_history`).
+
+    Examples
+    --------
+    >>> run = TrainingRun(PolicyAgent([0]), make_history([1.0], [1], [True]))
+    >>> run.episodes, run.total_steps
+    (1, 1)
+    """
+
+    agent: Any
+    history: pd.DataFrame
+
+    def __post_init__(self) -> None:
+        _check_history(self.history)
+
+    @property
+    def episodes(self) -> int:
+        """Number of training episodes."""
+        return len(self.history)
+
+    @property
+    def total_steps(self) -> int:
+        """Environment steps taken in training."""
+        return int(self.history["step"].iloc[-1]) if len(self.history) else 0
+
+
+@dataclass(frozen=True)
+class SeedRuns:
+    """What :func:`train_seeds` returns: one :class:`TrainingRun` per seed.
+
+    Attributes
+    ----------
+    seeds : tuple of int
+    runs : tuple of TrainingRun
+        ``runs[i]`` was trained with ``seeds[i]``.
+    """
+
+    seeds: tuple[int, ...]
+    runs: tuple[TrainingRun, ...]
+
+    @property
+    def agents(self) -> list[Any]:
+        """The trained agents, in seed order."""
+        return [run.agent for run in self.runs]
+
+    @property
+    def history(self) -> pd.DataFrame:
+        """All histories stacked, with a leading ``seed`` column."""
+        frames = [
+            run.history.assign(seed=seed)[["seed", *run.history.columns]]
+            for seed, run in zip(self.seeds, self.runs, strict=False)
+        ]
+        return pd.concat(frames, ignore_index=True)
+
+    def curve(self, column: str = "return") -> np.ndarray:
+        """Mean of ``column`` over the seeds, per episode, over the episodes every
+        run has: shape ``(min episodes,)``."""
+        n = min(run.episodes for run in self.runs)
+        return np.mean([run.history[column].to_numpy()[:n] for run in self.runs], 0)
+
+
+def _train_one(
+    train_fn: Callable[..., TrainingRun],
+    make_env: Callable[[], Any],
+    seed: int,
+    kwargs: dict[str, Any],
+) -> TrainingRun:
+    run = train_fn(make_env(), seed=seed, **kwargs)
+    if not isinstance(run, TrainingRun):
+        raise ValueError(
+            f"train_fn must return a TrainingRun, got {type(run).__name__}"
+        )
+    return run
+
+
+def train_seeds(
+    train_fn: Callable[..., TrainingRun],
+    make_env: Callable[[], Any],
+    seeds: Iterable[int],
+    *,
+    workers: int = 1,
+    **kwargs: Any,
+) -> SeedRuns:
+    """Independent training runs, one per seed, of any learner.
+
+    Run ``i`` calls ``train_fn(make_env(), seed=seeds[i], **kwargs)``: a fresh
+    environment per run, so runs share no state.
+
+    Parameters
+    ----------
+    train_fn : callable
+        A training function returning a :class:`TrainingRun`
+        (:func:`rlbook.tabular.train`, :func:`rlbook.dqn.train_dqn`,
+        :func:`rlbook.pg.train_reinforce` ...).
+    make_env : callable
+        ``make_env() -> gymnasium.Env``.
+    seeds : iterable of int
+        Distinct seeds >= 0.
+    workers : int
+        Processes to use (1: in this process). With more, ``train_fn``,
+        ``make_env`` and ``kwargs`` must be picklable (module-level functions,
+        ``functools.partial``); Ctrl-C stops the workers at once.
+    **kwargs
+        Passed to ``train_fn``.
+
+    Returns
+    -------
+    SeedRuns
+
+    Raises
+    ------
+    ValueError
+        No seeds, repeated or negative seeds, ``workers`` < 1, or a ``train_fn``
+        that does not return a TrainingRun.
+
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> from rlbook.tabular import SarsaAgent, train
+    >>> res = train_seeds(train, lambda: gym.make("CliffWalking-v1"), [0, 1],
+    ...                   agent=lambda s: SarsaAgent(48, 4, alpha=0.5, seed=s),
+    ...                   episodes=5)
+    >>> res.history.shape[0], len(res.agents), res.curve().shape
+    (10, 2, (5,))
+    """
+    seeds = [check_seed(s, "seeds[i]") for s in seeds]
+    if not seeds:
+        raise ValueError("seeds must hold at least one seed")
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"seeds must be distinct, got {seeds}")
+    one = partial(_train_one, train_fn, make_env, kwargs=kwargs)
+    runs = parallel_map(one, [{"seed": s} for s in seeds], workers=workers)
+    return SeedRuns(tuple(seeds), tuple(runs))

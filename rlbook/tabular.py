@@ -36,13 +36,23 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from rlbook.mdp import TabularMDP, as_policy_matrix, check_index
+from rlbook._validate import check_bool, check_index, check_int, check_seed, check_unit
+from rlbook.exploration import (
+    ConstantSchedule,
+    ExponentialSchedule,
+    LinearSchedule,
+    UniformStream,
+    epsilon_greedy,
+    epsilon_greedy_probs,
+    select_epsilon_greedy,
+)
+from rlbook.mdp import TabularMDP, as_policy_matrix
+from rlbook.rollout import PolicyAgent, TrainingRun, make_history
 
 __all__ = [
     "ConstantSchedule",
@@ -51,219 +61,12 @@ __all__ = [
     "LinearSchedule",
     "PolicyAgent",
     "QLearningAgent",
-    "RunsResult",
     "SarsaAgent",
     "epsilon_greedy",
     "epsilon_greedy_probs",
     "expected_return_within",
     "train",
-    "train_runs",
 ]
-
-_BUFFER = 4096  # uniforms drawn from the generator at a time (speed, same stream)
-
-
-# ------------------------------------------------------------------ checks
-def _check_unit(value: Any, name: str, *, open_low: bool) -> float:
-    """A number in [0, 1] (or (0, 1] with ``open_low``), else ValueError naming it."""
-    lo = "(0, 1]" if open_low else "[0, 1]"
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-        raise ValueError(f"{name} must be a number in {lo}, got {value!r}")
-    v = float(value)
-    if not (0.0 < v <= 1.0 if open_low else 0.0 <= v <= 1.0):
-        raise ValueError(f"{name} must be in {lo}, got {v:g}")
-    return v
-
-
-def _check_count(value: Any, name: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    return int(value)
-
-
-def _check_q_row(q_row: Any) -> np.ndarray:
-    try:
-        q = np.asarray(q_row, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"q_row must be a 1-D array of numbers, got {q_row!r}"
-        ) from None
-    if q.ndim != 1 or q.size == 0:
-        raise ValueError(f"q_row must be a non-empty 1-D array, got shape {q.shape}")
-    if not np.isfinite(q).all():
-        bad = int(np.flatnonzero(~np.isfinite(q))[0])
-        raise ValueError(f"q_row must be finite, got q_row[{bad}] = {q[bad]}")
-    return q
-
-
-def _check_seed(seed: Any, *, allow_none: bool = True) -> int | None:
-    """An int >= 0 (or None, when allowed: what ``np.random.default_rng`` takes),
-    else a ValueError naming ``seed``."""
-    what = "an int >= 0 or None" if allow_none else "an int >= 0"
-    if seed is None and allow_none:
-        return None
-    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
-        raise ValueError(f"seed must be {what}, got {seed!r}")
-    if seed < 0:
-        raise ValueError(f"seed must be {what}, got {int(seed)}")
-    return int(seed)
-
-
-def _check_done(done: Any) -> bool:
-    """``done`` as a bool; anything else (a string, a number) is a ValueError."""
-    if isinstance(done, (bool, np.bool_)):
-        return bool(done)
-    raise ValueError(
-        f"done must be a bool (Gymnasium's terminated), got {done!r} "
-        f"of type {type(done).__name__}"
-    )
-
-
-# --------------------------------------------------------------- ε-greedy
-def epsilon_greedy(q_row: Any, epsilon: float, rng: np.random.Generator) -> int:
-    """Pick an action ε-greedily from one row of a Q-table, ties broken at random.
-
-    With probability ``epsilon`` the action is uniform over all ``A`` actions;
-    otherwise it is uniform over the actions with the largest value. So a unique best
-    action has probability :math:`1 - \\varepsilon + \\varepsilon / A` and every
-    other action :math:`\\varepsilon / A`.
-
-    Parameters
-    ----------
-    q_row : array_like, shape (A,)
-        ``Q(s, .)`` for the current state.
-    epsilon : float
-        Exploration probability in ``[0, 1]``.
-    rng : numpy.random.Generator
-
-    Returns
-    -------
-    int
-        The action.
-
-    Raises
-    ------
-    ValueError
-        ``epsilon`` outside ``[0, 1]``; ``q_row`` not a non-empty 1-D array of
-        finite numbers (a NaN would never equal the maximum); ``rng`` not a
-        Generator.
-
-    Examples
-    --------
-    >>> rng = np.random.default_rng(0)
-    >>> epsilon_greedy([0.0, 2.0, 1.0], 0.0, rng)
-    1
-    >>> sorted({epsilon_greedy([1.0, 1.0, 0.0], 0.0, rng) for _ in range(50)})
-    [0, 1]
-    """
-    q = _check_q_row(q_row)
-    eps = _check_unit(epsilon, "epsilon", open_low=False)
-    if not isinstance(rng, np.random.Generator):
-        raise ValueError(
-            f"rng must be a numpy Generator (np.random.default_rng(seed)), "
-            f"got {type(rng).__name__}"
-        )
-    if rng.random() < eps:
-        return int(rng.integers(q.size))
-    best = np.flatnonzero(q == q.max())
-    return int(best[rng.integers(best.size)]) if best.size > 1 else int(best[0])
-
-
-def epsilon_greedy_probs(q_row: Any, epsilon: float) -> np.ndarray:
-    """The probabilities :func:`epsilon_greedy` gives each action.
-
-    .. math:: \\pi(a \\mid s) = \\frac{\\varepsilon}{A} + (1 - \\varepsilon)
-              \\frac{[a \\in \\arg\\max Q(s, \\cdot)]}{|\\arg\\max Q(s, \\cdot)|}
-
-    Parameters
-    ----------
-    q_row : array_like, shape (A,)
-    epsilon : float in [0, 1]
-
-    Returns
-    -------
-    ndarray, shape (A,), summing to 1.
-
-    Raises
-    ------
-    ValueError
-        ``epsilon`` outside ``[0, 1]``, or ``q_row`` not a non-empty 1-D array of
-        finite numbers.
-
-    Examples
-    --------
-    >>> epsilon_greedy_probs([0.0, 1.0, 1.0, 0.0], 0.2)
-    array([0.05, 0.45, 0.45, 0.05])
-    """
-    q = _check_q_row(q_row)
-    eps = _check_unit(epsilon, "epsilon", open_low=False)
-    best = q == q.max()
-    return eps / q.size + (1.0 - eps) * best / best.sum()
-
-
-# --------------------------------------------------------------- schedules
-@dataclass(frozen=True)
-class ConstantSchedule:
-    """ε (or any rate) that stays ``value`` for every episode.
-
-    >>> ConstantSchedule(0.1)(500)
-    0.1
-    """
-
-    value: float
-
-    def __post_init__(self) -> None:
-        _check_unit(self.value, "value", open_low=False)
-
-    def __call__(self, episode: int) -> float:
-        return float(self.value)
-
-
-@dataclass(frozen=True)
-class LinearSchedule:
-    """Straight line from ``start`` (episode 0) to ``end`` (episode ``steps``), then
-    ``end``: :math:`\\varepsilon_k = start + (end - start) \\min(k / steps, 1)`.
-
-    >>> sched = LinearSchedule(1.0, 0.1, steps=10)
-    >>> [round(sched(k), 2) for k in (0, 5, 10, 20)]
-    [1.0, 0.55, 0.1, 0.1]
-    """
-
-    start: float
-    end: float
-    steps: int
-
-    def __post_init__(self) -> None:
-        _check_unit(self.start, "start", open_low=False)
-        _check_unit(self.end, "end", open_low=False)
-        _check_count(self.steps, "steps")
-
-    def __call__(self, episode: int) -> float:
-        frac = min(max(episode, 0) / self.steps, 1.0)
-        return float(self.start + (self.end - self.start) * frac)
-
-
-@dataclass(frozen=True)
-class ExponentialSchedule:
-    """Geometric decay towards a floor: :math:`\\varepsilon_k = \\max(end,\\;
-    start \\cdot decay^k)`.
-
-    >>> sched = ExponentialSchedule(1.0, 0.05, decay=0.5)
-    >>> [sched(k) for k in (0, 1, 2, 10)]
-    [1.0, 0.5, 0.25, 0.05]
-    """
-
-    start: float
-    end: float
-    decay: float
-
-    def __post_init__(self) -> None:
-        _check_unit(self.start, "start", open_low=False)
-        _check_unit(self.end, "end", open_low=False)
-        _check_unit(self.decay, "decay", open_low=True)
-
-    def __call__(self, episode: int) -> float:
-        return float(max(self.end, self.start * self.decay ** max(episode, 0)))
 
 
 # ------------------------------------------------------------------ agents
@@ -282,15 +85,14 @@ class _TabularAgent:
         epsilon: float = 0.1,
         seed: int | None = 0,
     ) -> None:
-        self.n_states = _check_count(n_states, "n_states")
-        self.n_actions = _check_count(n_actions, "n_actions")
+        self.n_states = check_int(n_states, "n_states", low=1)
+        self.n_actions = check_int(n_actions, "n_actions", low=1)
         self.alpha = alpha
         self.gamma = gamma
         self.epsilon = epsilon
-        self.rng = np.random.default_rng(_check_seed(seed))
+        self.rng = np.random.default_rng(check_seed(seed, allow_none=True))
         self.q_table = np.zeros((self.n_states, self.n_actions))
-        self._buf: list[float] = []
-        self._pos = 0
+        self._uniform = UniformStream(self.rng)
 
     # validated hyperparameters (a schedule may change epsilon between episodes)
     @property
@@ -300,7 +102,7 @@ class _TabularAgent:
 
     @alpha.setter
     def alpha(self, value: float) -> None:
-        self._alpha = _check_unit(value, "alpha", open_low=True)
+        self._alpha = check_unit(value, "alpha", open_low=True)
 
     @property
     def gamma(self) -> float:
@@ -309,7 +111,7 @@ class _TabularAgent:
 
     @gamma.setter
     def gamma(self, value: float) -> None:
-        self._gamma = _check_unit(value, "gamma", open_low=False)
+        self._gamma = check_unit(value, "gamma")
 
     @property
     def epsilon(self) -> float:
@@ -318,7 +120,7 @@ class _TabularAgent:
 
     @epsilon.setter
     def epsilon(self, value: float) -> None:
-        self._epsilon = _check_unit(value, "epsilon", open_low=False)
+        self._epsilon = check_unit(value, "epsilon")
 
     def __repr__(self) -> str:
         return (
@@ -327,28 +129,13 @@ class _TabularAgent:
             f"gamma={self.gamma:g}, epsilon={self.epsilon:g})"
         )
 
-    # --------------------------------------------------------- randomness
-    def _uniform(self) -> float:
-        """Next U[0, 1) draw of the agent's generator, as a Python float."""
-        if self._pos == len(self._buf):
-            self._buf = self.rng.random(_BUFFER).tolist()
-            self._pos = 0
-        u = self._buf[self._pos]
-        self._pos += 1
-        return u
-
     # ---------------------------------------------------- action selection
     def _act(self, state: int) -> int:
-        """ε-greedy with random tie-breaking, without argument checks."""
-        n = self.n_actions
-        if self._uniform() < self._epsilon:
-            return min(int(self._uniform() * n), n - 1)  # guard u * n rounding to n
-        row = self.q_table[state].tolist()
-        best = max(row)
-        if row.count(best) == 1:
-            return row.index(best)
-        ties = [a for a in range(n) if row[a] == best]
-        return ties[min(int(self._uniform() * len(ties)), len(ties) - 1)]
+        """ε-greedy with random tie-breaking, without argument checks: the one
+        implementation in :func:`rlbook.exploration.select_epsilon_greedy`."""
+        return select_epsilon_greedy(
+            self.q_table[state].tolist(), self._epsilon, self._uniform
+        )
 
     def choose_action(self, state: int) -> int:
         """ε-greedy action in ``state``, ties among the best actions broken at random.
@@ -456,7 +243,7 @@ class QLearningAgent(_TabularAgent):
         target is ``reward`` alone.
         """
         s, a, r, s2 = self._check_transition(state, action, reward, next_state)
-        return self._learn(s, a, r, s2, _check_done(done))
+        return self._learn(s, a, r, s2, check_bool(done, "done"))
 
     def _learn(self, s: int, a: int, r: float, s2: int, done: bool) -> float:
         target = r if done else r + self._gamma * max(self.q_table[s2].tolist())
@@ -496,7 +283,7 @@ class SarsaAgent(_TabularAgent):
         """Apply the SARSA update; returns the TD error. ``next_action`` may be None
         only when ``done`` is True (nothing is bootstrapped then)."""
         s, a, r, s2 = self._check_transition(state, action, reward, next_state)
-        if _check_done(done):
+        if check_bool(done, "done"):
             return self._learn(s, a, r, s2, 0, True)
         if next_action is None:
             raise ValueError("next_action is required unless done=True")
@@ -539,7 +326,7 @@ class ExpectedSarsaAgent(_TabularAgent):
     ) -> float:
         """Apply the Expected SARSA update; returns the TD error."""
         s, a, r, s2 = self._check_transition(state, action, reward, next_state)
-        return self._learn(s, a, r, s2, _check_done(done))
+        return self._learn(s, a, r, s2, check_bool(done, "done"))
 
     def _learn(self, s: int, a: int, r: float, s2: int, done: bool) -> float:
         if done:
@@ -549,46 +336,6 @@ class ExpectedSarsaAgent(_TabularAgent):
         # the tied maxima share 1 - eps equally; their mean is the max itself
         expected = (eps / len(row)) * sum(row) + (1.0 - eps) * max(row)
         return self._apply(s, a, r + self._gamma * expected)
-
-
-class PolicyAgent:
-    """A fixed deterministic policy dressed as an agent, so :mod:`rlbook.rollout`
-    can run it (for example the dynamic-programming optimum of chapter 4).
-
-    Parameters
-    ----------
-    policy : array_like of int, shape (S,)
-        ``policy[s]`` is the action in state ``s``.
-
-    Raises
-    ------
-    ValueError
-        ``policy`` not a 1-D array of ints, or any entry negative (actions are
-        ``0 .. A-1``); :meth:`greedy_action` for a state out of range. An action
-        too large for the environment is caught by :func:`rlbook.rollout.run_episode`,
-        which checks every action against ``env.action_space``.
-
-    Examples
-    --------
-    >>> PolicyAgent([1, 0, 2]).greedy_action(2)
-    2
-    """
-
-    def __init__(self, policy: Any) -> None:
-        pi = np.asarray(policy)
-        if pi.ndim != 1 or not np.issubdtype(pi.dtype, np.integer):
-            raise ValueError(f"policy must be a 1-D array of int actions, got {pi!r}")
-        if pi.size and pi.min() < 0:
-            s = int(np.flatnonzero(pi < 0)[0])
-            raise ValueError(f"policy[{s}] = {int(pi[s])} is not an action (< 0)")
-        self.policy = pi.copy()
-        self._list = pi.tolist()
-
-    def greedy_action(self, state: int) -> int:
-        """``policy[state]``."""
-        return self._list[check_index(state, len(self._list), "state")]
-
-    choose_action = greedy_action
 
 
 # -------------------------------------------------------------- training
@@ -604,7 +351,7 @@ def _discrete_size(space: Any, name: str) -> int:
 
 def train(
     env: Any,
-    agent: _TabularAgent,
+    agent: _TabularAgent | Callable[[int], _TabularAgent],
     episodes: int,
     seed: int = 0,
     *,
@@ -639,8 +386,10 @@ def train(
     ----------
     env : gymnasium.Env
         Discrete observation and action spaces of the agent's sizes.
-    agent : QLearningAgent, SarsaAgent or ExpectedSarsaAgent
-        Trained in place.
+    agent : QLearningAgent, SarsaAgent or ExpectedSarsaAgent, or a factory
+        The agent, trained in place; or ``agent(seed) -> agent``, called with
+        ``seed`` to make a fresh one (what :func:`rlbook.rollout.train_seeds`
+        needs: ``train_seeds(train, make_env, seeds, agent=factory, episodes=...)``).
     episodes : int
         Number of episodes.
     seed : int
@@ -658,10 +407,11 @@ def train(
 
     Returns
     -------
-    pandas.DataFrame
-        One row per episode: ``episode`` (0-based), ``return`` (undiscounted sum of
-        rewards), ``length`` (steps), ``epsilon`` (used in that episode),
-        ``terminated`` (bool; False means truncated).
+    rlbook.rollout.TrainingRun
+        ``run.agent`` the trained agent; ``run.history`` one row per episode:
+        ``episode`` (0-based), ``step`` (cumulative env steps), ``return``
+        (undiscounted sum of rewards), ``length`` (steps), ``terminated`` (bool;
+        False means truncated), ``epsilon`` (used in that episode).
 
     Raises
     ------
@@ -675,13 +425,16 @@ def train(
     >>> import gymnasium as gym
     >>> env = gym.make("CliffWalking-v1")
     >>> agent = QLearningAgent(48, 4, alpha=0.5, gamma=1.0, epsilon=0.1, seed=0)
-    >>> log = train(env, agent, episodes=200, seed=0)
-    >>> list(log.columns)
-    ['episode', 'return', 'length', 'epsilon', 'terminated']
-    >>> int(log["length"].iloc[-20:].min())  # the optimal path has 13 steps
+    >>> run = train(env, agent, episodes=200, seed=0)
+    >>> list(run.history.columns)
+    ['episode', 'step', 'return', 'length', 'terminated', 'epsilon']
+    >>> int(run.history["length"].iloc[-20:].min())  # the optimal path has 13 steps
     13
     """
-    episodes = _check_count(episodes, "episodes")
+    episodes = check_int(episodes, "episodes", low=1)
+    seed = check_seed(seed)
+    if not isinstance(agent, _TabularAgent) and callable(agent):
+        agent = agent(seed)
     if not isinstance(agent, _TabularAgent):
         raise ValueError(
             f"agent must be a QLearningAgent, SarsaAgent or ExpectedSarsaAgent, "
@@ -694,8 +447,7 @@ def train(
             f"env has {n_states} states and {n_actions} actions but the agent's "
             f"table is {agent.n_states} x {agent.n_actions}"
         )
-    limit = math.inf if max_steps is None else _check_count(max_steps, "max_steps")
-    seed = _check_seed(seed, allow_none=False)
+    limit = math.inf if max_steps is None else check_int(max_steps, "max_steps", low=1)
     step, act, learn = env.step, agent._act, agent._learn
     sarsa = agent.needs_next_action
     rows_ret, rows_len, rows_eps, rows_term = [], [], [], []
@@ -723,98 +475,8 @@ def train(
         rows_len.append(t)
         rows_eps.append(agent.epsilon)
         rows_term.append(bool(terminated))
-    return pd.DataFrame(
-        {
-            "episode": np.arange(episodes),
-            "return": np.array(rows_ret),
-            "length": np.array(rows_len),
-            "epsilon": np.array(rows_eps),
-            "terminated": np.array(rows_term),
-        }
-    )
-
-
-@dataclass(frozen=True)
-class RunsResult:
-    """What :func:`train_runs` returns.
-
-    Attributes
-    ----------
-    log : pandas.DataFrame
-        :func:`train`'s columns plus ``run`` (0-based), ``runs * episodes`` rows.
-    agents : list
-        The trained agents, ``agents[i]`` from run ``i``.
-    """
-
-    log: pd.DataFrame
-    agents: list
-
-    def curve(self, column: str = "return") -> np.ndarray:
-        """Mean of ``column`` over the runs, per episode: shape ``(episodes,)``."""
-        return self.log.groupby("episode")[column].mean().to_numpy()
-
-
-def train_runs(
-    make_env: Callable[[], Any],
-    make_agent: Callable[[int], _TabularAgent],
-    runs: int,
-    episodes: int,
-    seed: int = 0,
-    **kwargs: Any,
-) -> RunsResult:
-    """Independent repetitions of :func:`train` for averaged learning curves.
-
-    Run ``i`` trains ``make_agent(seed + i)`` on a fresh ``make_env()`` with
-    ``train(..., seed=seed + i)``; ``kwargs`` go to :func:`train`.
-
-    Parameters
-    ----------
-    make_env : callable
-        ``make_env() -> gymnasium.Env``, called once per run (a fresh environment,
-        so runs share no state).
-    make_agent : callable
-        ``make_agent(seed) -> agent``, a new untrained agent seeded with
-        ``seed + i`` for run ``i``.
-    runs : int
-        Number of independent runs (>= 1).
-    episodes : int
-        Episodes per run.
-    seed : int
-        Seed of run 0; run ``i`` uses ``seed + i`` for both the agent and the
-        environment's first reset.
-    **kwargs
-        Passed to :func:`train` (``epsilon=`` a schedule, ``max_steps=``).
-
-    Returns
-    -------
-    RunsResult
-        ``log`` (a row per run and episode) and ``agents`` (one per run).
-
-    Raises
-    ------
-    ValueError
-        ``runs`` not a positive integer, ``seed`` not an int >= 0, or anything
-        :func:`train` rejects.
-
-    Examples
-    --------
-    >>> import gymnasium as gym
-    >>> res = train_runs(lambda: gym.make("CliffWalking-v1"),
-    ...                  lambda s: SarsaAgent(48, 4, alpha=0.5, gamma=1.0, seed=s),
-    ...                  runs=2, episodes=5)
-    >>> res.log.shape, len(res.agents), res.curve().shape
-    ((10, 6), 2, (5,))
-    """
-    runs = _check_count(runs, "runs")
-    seed = _check_seed(seed, allow_none=False)
-    frames, agents = [], []
-    for i in range(runs):
-        agent = make_agent(seed + i)
-        log = train(make_env(), agent, episodes, seed + i, **kwargs)
-        log.insert(0, "run", i)
-        frames.append(log)
-        agents.append(agent)
-    return RunsResult(pd.concat(frames, ignore_index=True), agents)
+    history = make_history(rows_ret, rows_len, rows_term, epsilon=rows_eps)
+    return TrainingRun(agent, history)
 
 
 # ------------------------------------------------------ exact evaluation
@@ -851,7 +513,7 @@ def expected_return_within(
     if not isinstance(mdp, TabularMDP):
         raise ValueError(f"mdp must be a TabularMDP, got {type(mdp).__name__}")
     pi = as_policy_matrix(mdp, policy)
-    horizon = _check_count(horizon, "horizon")
+    horizon = check_int(horizon, "horizon", low=1)
     S = mdp.n_states
     if isinstance(start, (int, np.integer)) and not isinstance(start, bool):
         d = np.zeros(S)

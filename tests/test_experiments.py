@@ -1,11 +1,16 @@
-"""Tests of the experiments command line (small: two seeds, a temporary directory)."""
+"""Tests of the experiments command line and its shared runner (small: two seeds, a
+temporary directory)."""
 
-import csv
+import time
 
 import numpy as np
+import pandas as pd
 import pytest
 
-from rlbook.experiments import CS229_COLUMNS, main, parse_seeds
+import rlbook.experiments as ex
+from rlbook._parallel import parallel_map
+from rlbook.experiments import main, parse_seeds, write_csv_atomic
+from rlbook.experiments.cs229 import CS229_COLUMNS
 from rlbook.model_based import run_cs229
 from rlbook.stats import moving_average
 
@@ -24,18 +29,23 @@ def test_parse_seeds_errors(text):
         parse_seeds(text)
 
 
+def test_cs229_is_registered():
+    assert "cs229" in ex.EXPERIMENTS
+    assert ex.EXPERIMENTS["cs229"].outputs == {"seeds": "cs229_seeds.csv"}
+
+
 def test_cs229_writes_csv(tmp_path, capsys):
-    out = tmp_path / "sub" / "cs229.csv"
-    assert main(["cs229", "--seeds", "2-3", "--workers", "2", "--out", str(out)]) == 0
+    out = tmp_path / "sub"
+    args = ["cs229", "--seeds", "2-3", "--workers", "2", "--out-dir", str(out)]
+    assert main(args) == 0
     assert "wrote 2 rows" in capsys.readouterr().out
-    with open(out, newline="") as f:
-        rows = list(csv.DictReader(f))
-    assert tuple(rows[0]) == CS229_COLUMNS
-    assert [int(r["seed"]) for r in rows] == [2, 3]
-    for row in rows:
+    rows = pd.read_csv(out / "cs229_seeds.csv")
+    assert tuple(rows.columns) == CS229_COLUMNS
+    assert rows["seed"].tolist() == [2, 3]
+    for _, row in rows.iterrows():
         res = run_cs229(int(row["seed"]))  # independent of the worker processes
         assert int(row["failures"]) == res.num_failures
-        assert row["converged"] == str(res.converged)
+        assert bool(row["converged"]) == res.converged
         assert int(row["total_steps"]) == res.total_steps
         final = moving_average(res.log_steps, 30)[-1]
         assert float(row["final_smoothed_log_steps"]) == pytest.approx(final, abs=1e-4)
@@ -47,6 +57,67 @@ def test_cs229_writes_csv(tmp_path, capsys):
 
 def test_bad_seeds_exit_with_usage_error(tmp_path, capsys):
     with pytest.raises(SystemExit) as err:
-        main(["cs229", "--seeds", "x", "--out", str(tmp_path / "a.csv")])
+        main(["cs229", "--seeds", "x", "--out-dir", str(tmp_path)])
     assert err.value.code == 2
     assert "seeds must" in capsys.readouterr().err
+
+
+def test_committed_data_is_protected(monkeypatch, tmp_path, capsys):
+    # the default output folder with other seeds than the committed ones: refused
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "data").mkdir()
+    (tmp_path / "data" / "cs229_seeds.csv").write_text("committed\n")
+    with pytest.raises(SystemExit) as err:
+        main(["cs229", "--seeds", "0-1"])
+    assert err.value.code == 2
+    assert "would replace those files" in capsys.readouterr().err
+    assert (tmp_path / "data" / "cs229_seeds.csv").read_text() == "committed\n"
+
+
+def test_out_dir_that_is_a_file_fails_before_running(tmp_path, capsys, monkeypatch):
+    target = tmp_path / "file"
+    target.write_text("x")
+    ran = []
+    monkeypatch.setattr(ex, "parallel_map", lambda *a, **k: ran.append(1))
+    with pytest.raises(SystemExit):
+        main(["cs229", "--seeds", "0", "--out-dir", str(target)])
+    assert "is a file" in capsys.readouterr().err
+    assert not ran
+
+
+def test_write_is_atomic(tmp_path, monkeypatch):
+    path = tmp_path / "out.csv"
+    write_csv_atomic(pd.DataFrame({"a": [1]}), path)
+
+    def broken(self, *args, **kwargs):
+        raise OSError("No space left on device")
+
+    monkeypatch.setattr(pd.DataFrame, "to_csv", broken)
+    with pytest.raises(OSError, match="No space"):
+        write_csv_atomic(pd.DataFrame({"a": [2, 3]}), path)
+    assert path.read_text() == "a\n1\n"  # the old file is intact
+    assert [p.name for p in tmp_path.iterdir()] == ["out.csv"]  # no temporary left
+
+
+def _slow_or_fail(i):
+    if i == 0:
+        raise RuntimeError("job 0 failed")
+    time.sleep(30)
+    return i
+
+
+def test_parallel_map_stops_workers_at_once():
+    start = time.perf_counter()
+    with pytest.raises(RuntimeError, match="job 0 failed"):
+        parallel_map(_slow_or_fail, [{"i": i} for i in range(4)], workers=2)
+    assert time.perf_counter() - start < 20  # the sleeping workers were terminated
+
+
+def test_parallel_map_keeps_order():
+    jobs = [{"x": -3}, {"x": 2}, {"x": -1}]
+    assert parallel_map(_absolute, jobs, workers=1) == [3, 2, 1]
+    assert parallel_map(_absolute, jobs, workers=2) == [3, 2, 1]
+
+
+def _absolute(x):
+    return abs(x)

@@ -9,8 +9,8 @@ import pytest
 
 from rlbook.dp import value_iteration
 from rlbook.mdp import TabularMDP
-from rlbook.rollout import DEFAULT_MAX_STEPS, evaluate, run_episode
-from rlbook.tabular import PolicyAgent, expected_return_within
+from rlbook.rollout import DEFAULT_MAX_STEPS, PolicyAgent, evaluate, run_episode
+from rlbook.tabular import expected_return_within
 
 # deterministic 4x4 FrozenLake: RIGHT, RIGHT, DOWN, DOWN, DOWN, RIGHT reaches the goal
 GOAL_PATH = [2, 2, 1, 0, 1, 0, 1, 0, 2, 2, 1, 0, 0, 2, 2, 0]
@@ -107,10 +107,10 @@ def test_evaluate_matches_exact_success_probability():
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        ({"episodes": 0}, r"episodes must be >= 1, got 0"),
+        ({"episodes": 0}, r"episodes must be an integer >= 1, got 0"),
         ({"episodes": 2.0}, r"episodes must be an integer"),
-        ({"seed": -1}, r"seed must be >= 0"),
-        ({"max_steps": 0}, r"max_steps must be >= 1"),
+        ({"seed": -1}, r"seed must be an int >= 0"),
+        ({"max_steps": 0}, r"max_steps must be an integer >= 1"),
     ],
 )
 def test_evaluate_errors(kwargs, match):
@@ -147,3 +147,69 @@ def test_run_episode_accepts_numpy_integer_actions():
 def test_evaluate_rejects_out_of_range_policy_agent():
     with pytest.raises(ValueError, match=r"action 9 .* not in env.action_space"):
         evaluate(PolicyAgent([9] * 16), gym.make("FrozenLake-v1"))
+
+
+# ------------------------------------------------------------ training results
+def test_make_history_columns_and_steps():
+    from rlbook.rollout import HISTORY_COLUMNS, make_history
+
+    h = make_history([1.0, 2.0, 3.0], [4, 5, 6], [True, False, True], loss=[0, 1, 2])
+    assert tuple(h.columns) == (*HISTORY_COLUMNS, "loss")
+    assert h["step"].tolist() == [4, 9, 15]
+    assert h["episode"].tolist() == [0, 1, 2]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"returns": [1.0]}, "returns has 1 entries but lengths has 2"),
+        ({"lengths": [1, -1]}, "lengths must be >= 0"),
+        ({"step": [1, 2]}, "extra column 'step' clashes"),
+    ],
+)
+def test_make_history_errors(kwargs, match):
+    from rlbook.rollout import make_history
+
+    args = {"returns": [1.0, 2.0], "lengths": [1, 2], "terminated": [True, True]}
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=match):
+        make_history(**args)
+
+
+def test_training_run_needs_the_shared_columns():
+    import pandas as pd
+
+    from rlbook.rollout import TrainingRun
+
+    with pytest.raises(ValueError, match="history lacks the column"):
+        TrainingRun(None, pd.DataFrame({"episode": [0], "return": [1.0]}))
+
+
+def test_train_seeds_any_learner_and_errors():
+    import gymnasium as gym
+
+    from rlbook.rollout import train_seeds
+    from rlbook.tabular import QLearningAgent, train
+
+    res = train_seeds(
+        train,
+        lambda: gym.make("CliffWalking-v1"),
+        [3, 4],
+        agent=lambda s: QLearningAgent(48, 4, alpha=0.5, gamma=1.0, seed=s),
+        episodes=3,
+    )
+    assert res.seeds == (3, 4)
+    assert res.history["seed"].tolist() == [3, 3, 3, 4, 4, 4]
+    again = train(
+        gym.make("CliffWalking-v1"),
+        QLearningAgent(48, 4, alpha=0.5, gamma=1.0, seed=4),
+        3,
+        seed=4,
+    )
+    assert res.runs[1].history.equals(again.history)  # run i is seed i's train()
+    with pytest.raises(ValueError, match="seeds must be distinct"):
+        train_seeds(train, None, [1, 1])
+    with pytest.raises(ValueError, match="at least one seed"):
+        train_seeds(train, None, [])
+    with pytest.raises(ValueError, match="must return a TrainingRun"):
+        train_seeds(lambda env, seed: 1, lambda: None, [0])

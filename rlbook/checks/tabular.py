@@ -318,7 +318,7 @@ def check_optimistic_agent(make_agent: Callable[[int], Any]) -> None:
                 f"alpha={agent.alpha:g}, gamma={agent.gamma:g})"
             )
         env = gym.make("CliffWalking-v1")
-        log = train(env, agent, _OPTIMISTIC_EPISODES, seed=seed)
+        log = train(env, agent, _OPTIMISTIC_EPISODES, seed=seed).history
         first.append(int(log["length"].iloc[0]))
         agents.append((agent, env))
     for seed, (agent, env) in zip(_OPTIMISTIC_SEEDS, agents, strict=True):

@@ -11,7 +11,8 @@ import numpy as np
 from rlbook.dp import optimal_actions, value_iteration
 from rlbook.plots.curves import plot_learning_curve
 from rlbook.plots.grid import plot_policy, plot_values
-from rlbook.tabular import QLearningAgent, SarsaAgent, train_runs
+from rlbook.rollout import train_seeds
+from rlbook.tabular import QLearningAgent, SarsaAgent, train
 from rlbook.widgets.base import FigureExplorer
 
 __all__ = ["cliff_td_explorer", "discount_explorer", "gridworld_gamma_explorer"]
@@ -112,14 +113,14 @@ def cliff_td_explorer(
         ax = fig.add_subplot()
         means = []
         for name, (cls, color) in methods.items():
-            res = train_runs(
+            res = train_seeds(
+                train,
                 lambda: gym.make("CliffWalking-v1"),
-                lambda s, cls=cls: cls(
+                range(seed, seed + runs),
+                agent=lambda s, cls=cls: cls(
                     48, 4, alpha=alpha, gamma=1.0, epsilon=epsilon, seed=s
                 ),
-                runs=runs,
                 episodes=episodes,
-                seed=seed,
                 max_steps=2000,
             )
             curve = res.curve()

@@ -1,0 +1,255 @@
+"""Argument validators shared by every layer of rlbook (private).
+
+One rule everywhere: a ``bool`` is never a number or an integer (``True`` is not a
+step size, a seed or a sweep count), NaN and infinity are rejected unless a
+function says otherwise, and every message names the argument and what was wrong,
+e.g. ``ValueError("max_iter must be an integer >= 1, got True")``. User input gets
+exceptions, never ``assert`` (asserts vanish under ``python -O``).
+
+Each validator returns the value converted to a plain Python type (or an array), so
+callers write ``n = check_int(n, "n", low=1)`` and use the result.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "check_array",
+    "check_bool",
+    "check_choice",
+    "check_index",
+    "check_int",
+    "check_number",
+    "check_rng",
+    "check_seed",
+    "check_unit",
+]
+
+
+def _is_bool(value: Any) -> bool:
+    return isinstance(value, (bool, np.bool_))
+
+
+def _range_text(low: float | None, high: float | None, open_low: bool) -> str:
+    lo = "" if low is None else (f"> {low:g}" if open_low else f">= {low:g}")
+    hi = "" if high is None else f"<= {high:g}"
+    return " and ".join(p for p in (lo, hi) if p)
+
+
+def check_int(
+    value: Any, name: str, *, low: int | None = None, high: int | None = None
+) -> int:
+    """``value`` as an ``int`` in ``[low, high]``, else a ``ValueError`` naming it.
+
+    Python and numpy integers are accepted; bools, floats (even ``3.0``) and strings
+    are not.
+
+    Examples
+    --------
+    >>> check_int(3, "episodes", low=1)
+    3
+    >>> check_int(True, "max_iter", low=1)
+    Traceback (most recent call last):
+    ...
+    ValueError: max_iter must be an integer >= 1, got True
+    """
+    if (
+        type(value) is int
+        and (low is None or value >= low)
+        and (high is None or value <= high)
+    ):
+        return value  # the fast, common case
+    bounds = _range_text(low, high, False)
+    what = f"an integer {bounds}" if bounds else "an integer"
+    if _is_bool(value) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name} must be {what}, got {value!r}")
+    v = int(value)
+    if (low is not None and v < low) or (high is not None and v > high):
+        raise ValueError(f"{name} must be {what}, got {v}")
+    return v
+
+
+def check_number(
+    value: Any,
+    name: str,
+    *,
+    low: float | None = None,
+    high: float | None = None,
+    open_low: bool = False,
+    finite: bool = True,
+) -> float:
+    """``value`` as a ``float`` in the given range, else a ``ValueError`` naming it.
+
+    ``open_low=True`` excludes ``low`` itself. NaN is always rejected; infinity
+    unless ``finite=False``.
+
+    Examples
+    --------
+    >>> check_number(0.5, "alpha", low=0, high=1, open_low=True)
+    0.5
+    >>> check_number(float("nan"), "step_reward")
+    Traceback (most recent call last):
+    ...
+    ValueError: step_reward must be a finite number, got nan
+    """
+    if _is_bool(value) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    v = float(value)
+    if math.isnan(v) or (finite and math.isinf(v)):
+        raise ValueError(f"{name} must be a finite number, got {v}")
+    too_low = low is not None and (v <= low if open_low else v < low)
+    too_high = high is not None and v > high
+    if too_low or too_high:
+        raise ValueError(
+            f"{name} must be {_range_text(low, high, open_low)}, got {v:g}"
+        )
+    return v
+
+
+def check_unit(value: Any, name: str, *, open_low: bool = False) -> float:
+    """A probability-like number in ``[0, 1]`` (``(0, 1]`` with ``open_low``).
+
+    Examples
+    --------
+    >>> check_unit(0.1, "epsilon")
+    0.1
+    >>> check_unit(0, "alpha", open_low=True)
+    Traceback (most recent call last):
+    ...
+    ValueError: alpha must be in (0, 1], got 0
+    """
+    lo = "(0, 1]" if open_low else "[0, 1]"
+    if _is_bool(value) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a number in {lo}, got {value!r}")
+    v = float(value)
+    if not (0.0 < v <= 1.0 if open_low else 0.0 <= v <= 1.0):  # NaN fails both
+        raise ValueError(f"{name} must be in {lo}, got {v:g}")
+    return v
+
+
+def check_bool(value: Any, name: str) -> bool:
+    """``value`` as a ``bool``; numbers and strings are rejected (``"False"`` is
+    truthy, so accepting it would be a silent wrong answer).
+
+    >>> check_bool(np.True_, "done")
+    True
+    """
+    if _is_bool(value):
+        return bool(value)
+    raise ValueError(
+        f"{name} must be a bool, got {value!r} of type {type(value).__name__}"
+    )
+
+
+def check_seed(
+    seed: Any, name: str = "seed", *, allow_none: bool = False
+) -> int | None:
+    """A seed for ``np.random.default_rng``: an int >= 0 (or None when allowed).
+
+    >>> check_seed(-1)
+    Traceback (most recent call last):
+    ...
+    ValueError: seed must be an int >= 0, got -1
+    """
+    what = "an int >= 0 or None" if allow_none else "an int >= 0"
+    if seed is None and allow_none:
+        return None
+    if _is_bool(seed) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"{name} must be {what}, got {seed!r}")
+    return int(seed)
+
+
+def check_rng(rng: Any, name: str = "rng") -> np.random.Generator:
+    """A ``numpy.random.Generator`` (what ``np.random.default_rng(seed)`` returns).
+
+    >>> check_rng(np.random.RandomState(0))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: rng must be a numpy Generator (...), got RandomState
+    """
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError(
+            f"{name} must be a numpy Generator (np.random.default_rng(seed)), "
+            f"got {type(rng).__name__}"
+        )
+    return rng
+
+
+def check_index(value: Any, n: int, name: str) -> int:
+    """``value`` as an int in ``[0, n)`` (a state or an action), else a ValueError.
+
+    >>> check_index(2, 3, "action")
+    2
+    >>> check_index(3, 3, "state")
+    Traceback (most recent call last):
+    ...
+    ValueError: state = 3 is out of range [0, 2]
+    """
+    if type(value) is int and 0 <= value < n:  # the fast, common case
+        return value
+    if _is_bool(value) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name} must be an integer in [0, {n - 1}], got {value!r}")
+    if not 0 <= int(value) < n:
+        raise ValueError(f"{name} = {int(value)} is out of range [0, {n - 1}]")
+    return int(value)
+
+
+def check_choice(value: Any, name: str, choices: tuple[Any, ...]) -> Any:
+    """``value`` if it is one of ``choices``, else a ValueError listing them.
+
+    >>> check_choice("relu", "activation", ("relu", "tanh"))
+    'relu'
+    """
+    if not any(value is c or (type(value) is type(c) and value == c) for c in choices):
+        listed = ", ".join(repr(c) for c in choices)
+        raise ValueError(f"{name} must be one of {listed}, got {value!r}")
+    return value
+
+
+def check_array(
+    value: Any,
+    name: str,
+    *,
+    ndim: int | None = None,
+    shape: tuple[int | None, ...] | None = None,
+    dtype: Any = float,
+    finite: bool = True,
+) -> np.ndarray:
+    """``value`` as a numpy array of ``dtype`` with the given ``ndim``/``shape``.
+
+    ``shape`` may hold None for a free axis. NaN and infinity are rejected unless
+    ``finite=False``; the message names the first offending index.
+
+    Examples
+    --------
+    >>> check_array([[1, 2]], "W", shape=(1, None)).shape
+    (1, 2)
+    >>> check_array(3.0, "V", ndim=1)
+    Traceback (most recent call last):
+    ...
+    ValueError: V must be a 1-D array, got a scalar
+    """
+    try:
+        arr = np.asarray(value, dtype=dtype)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be an array of numbers, got {value!r}") from None
+    if ndim is not None and arr.ndim != ndim:
+        got = "a scalar" if arr.ndim == 0 else f"shape {arr.shape}"
+        raise ValueError(f"{name} must be a {ndim}-D array, got {got}")
+    if shape is not None:
+        ok = arr.ndim == len(shape) and all(
+            want is None or want == got
+            for want, got in zip(shape, arr.shape, strict=False)
+        )
+        if not ok:
+            want = "(" + ", ".join("any" if d is None else str(d) for d in shape) + ")"
+            raise ValueError(f"{name} must have shape {want}, got {arr.shape}")
+    if finite and arr.dtype.kind in "fc" and not np.isfinite(arr).all():
+        bad = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
+        where = f"[{', '.join(map(str, bad))}]" if bad else ""
+        raise ValueError(f"{name} must be finite, got {name}{where} = {arr[bad]}")
+    return arr

@@ -25,6 +25,7 @@ __all__ = [
     "SolveResult",
     "bellman_expectation",
     "bellman_optimality",
+    "expected_return_within",
     "greedy_policy",
     "iterative_policy_evaluation",
     "optimal_actions",
@@ -341,35 +342,87 @@ def _check_tol(tol: Any, max_iter: Any) -> tuple[float, int]:
     return tol, check_int(max_iter, "max_iter", low=1)
 
 
-def _policy_model(mdp: TabularMDP, pi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``P_pi[s, s'] = sum_a pi[s,a] P[s,a,s']`` and ``r_pi[s] = sum_a pi[s,a] R[s,a]``,
-    with terminal states' rows zeroed (no reward, no value flows out of them)."""
-    live = ~mdp.terminal_mask
-    P_pi, r_pi = mdp.policy_model(pi)
-    return P_pi * live[:, None], r_pi * live
+def _successors(P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The edges of ``P[s, a, s']`` (or of an ``(S, S)`` chain) with positive
+    probability, as ``(s, a, s')`` index arrays sorted by ``s`` then ``a``."""
+    if P.ndim == 2:
+        s, t = np.nonzero(P > 0)
+        return s, np.zeros_like(s), t
+    return np.nonzero(P > 0)
 
 
-def _improper_states(P_pi: np.ndarray, terminal: np.ndarray) -> np.ndarray:
-    """Live states from which the policy never reaches a terminal state."""
-    reaches = terminal.copy()
-    edges = P_pi > 0
+def _paths_to_terminal(
+    edges: tuple[np.ndarray, np.ndarray, np.ndarray],
+    terminal: np.ndarray,
+    allowed: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Breadth-first search backwards from the terminal states.
+
+    ``edges`` are :func:`_successors`' ``(s, a, s')`` arrays. Layer by layer, every
+    state not yet settled that has an ``allowed`` action leading with positive
+    probability into the last layer is settled, with the lowest such action. Each
+    layer costs one pass over the edges, O(S * A) for the course's sparse models,
+    and there are at most ``S`` layers.
+
+    Returns
+    -------
+    (settled, action)
+        ``settled[s]``: a terminal state is reachable from ``s`` using allowed
+        actions only (terminal states themselves are settled); ``action[s]``: the
+        first action of such a shortest path (-1 where none).
+    """
+    s, a, t = edges
+    if allowed is not None:
+        keep = allowed[s, a]
+        s, a, t = s[keep], a[keep], t[keep]
+    settled = terminal.copy()
+    action = np.full(terminal.shape[0], -1)
+    frontier = terminal.copy()
     while True:
-        new = reaches | (edges & reaches[None, :]).any(axis=1)
-        if np.array_equal(new, reaches):
-            break
-        reaches = new
-    return np.flatnonzero(~reaches)
+        hit = frontier[t] & ~settled[s]
+        if not hit.any():
+            return settled, action
+        states, first = np.unique(s[hit], return_index=True)  # lowest a per state
+        action[states] = a[hit][first]
+        settled[states] = True
+        frontier = np.zeros_like(settled)
+        frontier[states] = True
+
+
+def _never_ending(mdp: TabularMDP, P: np.ndarray) -> np.ndarray:
+    """Live states from which ``P`` (``(S, A, S)`` or a policy's ``(S, S)``) never
+    reaches a terminal state."""
+    settled, _ = _paths_to_terminal(_successors(P), mdp.terminal_mask)
+    return np.flatnonzero(~settled)
+
+
+def _shown(states: np.ndarray) -> str:
+    more = " ..." if states.size > 8 else ""
+    return "[" + ", ".join(str(s) for s in states[:8]) + more + "]"
 
 
 def _check_proper(mdp: TabularMDP, P_pi: np.ndarray) -> None:
     if mdp.gamma < 1.0:
         return
-    bad = _improper_states(P_pi, mdp.terminal_mask)
+    bad = _never_ending(mdp, P_pi)
     if bad.size:
-        shown = ", ".join(str(s) for s in bad[:8]) + (" ..." if bad.size > 8 else "")
         raise ValueError(
             f"with gamma = 1 the policy must reach a terminal state from every state, "
-            f"but from states [{shown}] it never does (their values are unbounded)"
+            f"but from states {_shown(bad)} it never does (their values are unbounded)"
+        )
+
+
+def _check_can_end(mdp: TabularMDP) -> None:
+    """With ``gamma = 1``, every state must be able to reach a terminal state."""
+    if mdp.gamma < 1.0:
+        return
+    bad = _never_ending(mdp, mdp.P)
+    if bad.size:
+        raise ValueError(
+            f"with gamma = 1 value iteration needs a terminal state reachable from "
+            f"every state, but from states {_shown(bad)} no action sequence reaches "
+            "one: their values are sums of endlessly many rewards, which need not "
+            "converge (use gamma < 1, or make a terminal state reachable)"
         )
 
 
@@ -379,23 +432,19 @@ def _greedy(mdp: TabularMDP, Q: np.ndarray, atol: float = 1e-9) -> np.ndarray:
     For ``gamma < 1``: the lowest-index best action. For ``gamma = 1`` a greedy policy
     can loop forever through zero-reward states while a tied action would end the
     episode, so among the actions within ``atol`` of the best each state takes one
-    that reaches a terminal state: a backward search from the terminal states gives
-    every state, in order of its distance to the end, the first tied action that
-    leads (with positive probability) into a state already settled.
+    that reaches a terminal state: a breadth-first search backwards from the terminal
+    states gives every state, in order of its distance to the end, the first tied
+    action that leads (with positive probability) into a state already settled.
     """
     best = np.argmax(Q, axis=1)
     if mdp.gamma < 1.0:
         return best
-    tied = optimal_actions(Q, atol=atol)
-    settled = mdp.terminal_mask.copy()
-    policy = best.copy()
-    while True:
-        reach = (mdp.P[:, :, settled].sum(axis=2) > 0) & tied & ~settled[:, None]
-        new = reach.any(axis=1)
-        if not new.any():
-            return policy
-        policy[new] = np.argmax(reach[new], axis=1)
-        settled |= new
+    settled, action = _paths_to_terminal(
+        _successors(mdp.P), mdp.terminal_mask, optimal_actions(Q, atol=atol)
+    )
+    live = settled & ~mdp.terminal_mask
+    best[live] = action[live]
+    return best
 
 
 # ---------------------------------------------------------- Bellman operators
@@ -489,7 +538,7 @@ def policy_evaluation(mdp: TabularMDP, policy: Any) -> np.ndarray:
     """
     mdp = _check_mdp(mdp)
     pi = as_policy_matrix(mdp, policy)
-    P_pi, r_pi = _policy_model(mdp, pi)
+    P_pi, r_pi = mdp.policy_model(pi, zero_terminal=True)
     _check_proper(mdp, P_pi)
     live = ~mdp.terminal_mask
     V = np.zeros(mdp.n_states)
@@ -535,7 +584,7 @@ def iterative_policy_evaluation(
     mdp = _check_mdp(mdp)
     pi = as_policy_matrix(mdp, policy)
     tol, max_iter = _check_tol(tol, max_iter)
-    P_pi, r_pi = _policy_model(mdp, pi)
+    P_pi, r_pi = mdp.policy_model(pi, zero_terminal=True)
     _check_proper(mdp, P_pi)
     V = np.zeros(mdp.n_states) if V0 is None else _check_V(mdp, V0, "V0").copy()
     V[mdp.terminal_mask] = 0.0
@@ -610,6 +659,7 @@ def value_iteration(
     (array([1., 0.]), array([1, 0]), True)
     """
     mdp = _check_mdp(mdp)
+    _check_can_end(mdp)
     model = _model(mdp)
     V0 = np.zeros(mdp.n_states) if V0 is None else _check_V(mdp, V0, "V0")
     V, sweeps, converged, deltas, history = optimality_sweeps(
@@ -683,3 +733,54 @@ def policy_iteration(
         converged=converged,
         deltas=np.array(changes),
     )
+
+
+# ------------------------------------------------------ finite-horizon evaluation
+def expected_return_within(
+    mdp: TabularMDP, policy: Any, start: Any, horizon: int
+) -> float:
+    """Exact expected undiscounted return of ``policy`` in the first ``horizon``
+    steps, from the start distribution ``start``.
+
+    Propagates the state distribution :math:`d_{t+1} = d_t P_\\pi` over live states
+    and sums :math:`\\sum_{t < horizon} d_t\\, r_\\pi`; terminal states absorb. This is
+    what a Gymnasium ``TimeLimit(horizon)`` episode earns on average, so for
+    FrozenLake (reward 1 only at the goal) it is the success probability of the
+    policy within the time limit.
+
+    Parameters
+    ----------
+    mdp : TabularMDP
+    policy : array_like, (S,) actions or (S, A) probabilities
+    start : int or array_like, shape (S,)
+        Start state, or start distribution.
+    horizon : int
+        Number of steps.
+
+    Examples
+    --------
+    A coin-flip chain: each step succeeds (reward 1, terminal) with probability 1/2.
+
+    >>> mdp = TabularMDP([[[0.5, 0.5]], [[0.0, 1.0]]], [[0.5], [0.0]], 1.0,
+    ...                  terminal=[False, True])
+    >>> expected_return_within(mdp, [0, 0], start=0, horizon=3)
+    0.875
+    """
+    mdp = _check_mdp(mdp)
+    P_pi, r_pi = mdp.policy_model(policy, zero_terminal=True)
+    horizon = check_int(horizon, "horizon", low=1)
+    S = mdp.n_states
+    if isinstance(start, (int, np.integer)) and not isinstance(start, bool):
+        d = np.zeros(S)
+        d[mdp.check_state(start, "start")] = 1.0
+    else:
+        d = check_array(start, "start", shape=(S,))
+        if np.any(d < 0) or abs(d.sum() - 1.0) > 1e-8:
+            raise ValueError(
+                f"start must be a state or a distribution of shape ({S},) summing to 1"
+            )
+    total = 0.0
+    for _ in range(horizon):
+        total += float(d @ r_pi)
+        d = d @ P_pi
+    return total

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from rlbook._validate import check_index
+from rlbook._validate import check_index, check_int, check_number, check_rng
 
 __all__ = [
     "TabularMDP",
@@ -36,13 +36,17 @@ _ATOL = 1e-8
 
 
 def _check_gamma(gamma: Any) -> float:
-    try:
-        g = float(gamma)
-    except (TypeError, ValueError):
-        raise ValueError(f"gamma must be a number in [0, 1], got {gamma!r}") from None
-    if not (0.0 <= g <= 1.0):
-        raise ValueError(f"gamma must be in [0, 1], got {g}")
-    return g
+    return check_number(gamma, "gamma", low=0, high=1)
+
+
+def _sum_text(total: float) -> str:
+    """``total`` with just enough digits to show how far it is from 1
+    (``0.9999999``, not ``1``)."""
+    for digits in range(6, 18):
+        text = f"{total:.{digits}g}"
+        if float(text) != 1.0:
+            return text
+    return repr(total)
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,53 +89,16 @@ class TabularMDP:
     terminal: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        P = _as_real_array(self.P, "P")
-        R = _as_real_array(self.R, "R")
-        if (
-            P.ndim != 3
-            or P.shape[0] != P.shape[2]
-            or P.shape[0] == 0
-            or P.shape[1] == 0
-        ):
-            raise ValueError(
-                f"P must have shape (S, A, S) with S, A >= 1, got shape {P.shape}"
-            )
+        P = _check_P(self.P)
         S, A = P.shape[0], P.shape[1]
+        R = _as_real_array(self.R, "R")
         if R.shape != (S, A):
             raise ValueError(f"R must have shape (S, A) = {(S, A)}, got {R.shape}")
-        if not np.all(np.isfinite(P)):
-            s, a, s2 = np.argwhere(~np.isfinite(P))[0]
-            raise ValueError(f"P[{s}, {a}, {s2}] is {P[s, a, s2]}; P must be finite")
-        if np.any(P < 0):
-            s, a, s2 = np.argwhere(P < 0)[0]
-            raise ValueError(
-                f"P[{s}, {a}, {s2}] = {P[s, a, s2]:g} is negative; "
-                "probabilities must be >= 0"
-            )
-        sums = P.sum(axis=2)
-        bad = np.abs(sums - 1.0) > _ATOL
-        if np.any(bad):
-            s, a = np.argwhere(bad)[0]
-            raise ValueError(
-                f"P[{s}, {a}] sums to {sums[s, a]:.6g}; each P[s, a] must sum to 1"
-            )
         if not np.all(np.isfinite(R)):
             s, a = np.argwhere(~np.isfinite(R))[0]
             raise ValueError(f"R[{s}, {a}] is {R[s, a]}; rewards must be finite")
         gamma = _check_gamma(self.gamma)
-        terminal = self.terminal
-        if terminal is not None:
-            terminal = np.asarray(terminal)
-            if terminal.shape != (S,):
-                raise ValueError(
-                    f"terminal must be a boolean mask of shape (S,) = ({S},), "
-                    f"got shape {terminal.shape}"
-                )
-            if terminal.dtype != bool:
-                if not np.all(np.isin(terminal, (0, 1))):
-                    raise ValueError("terminal must hold booleans (True for terminal)")
-                terminal = terminal.astype(bool)
-            terminal = terminal.copy()
+        terminal = _check_terminal(self.terminal, S)
         if gamma == 1.0 and (terminal is None or not terminal.any()):
             raise ValueError(
                 "gamma = 1 needs terminal states (an episodic task): with no terminal "
@@ -166,15 +133,25 @@ class TabularMDP:
         """The same dynamics and rewards with another discount factor."""
         return TabularMDP(self.P, self.R, gamma, self.terminal)
 
-    def policy_model(self, policy: Any) -> tuple[np.ndarray, np.ndarray]:
+    def policy_model(
+        self, policy: Any, *, zero_terminal: bool = False
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The Markov chain a policy induces: ``(P_pi, r_pi)``.
 
         .. math:: P_\\pi(s, s') = \\sum_a \\pi(a \\mid s) P(s' \\mid s, a), \\qquad
                   r_\\pi(s) = \\sum_a \\pi(a \\mid s) R(s, a)
 
-        ``P_pi`` has shape ``(S, S)`` (rows sum to 1), ``r_pi`` shape ``(S,)``.
-        Terminal rows are returned as stored (the solvers of :mod:`rlbook.dp` zero
-        them). Used in chapter 2.
+        ``P_pi`` has shape ``(S, S)`` (rows sum to 1), ``r_pi`` shape ``(S,)``. This
+        is the one place rlbook computes them (chapter 2, and the evaluations of
+        :mod:`rlbook.dp`).
+
+        Parameters
+        ----------
+        policy : array_like, (S,) actions or (S, A) probabilities
+        zero_terminal : bool
+            ``False``: terminal rows as stored. ``True``: terminal rows of both are
+            zero, so no reward and no probability flows out of a terminal state --
+            the episode is over (what evaluation needs).
 
         Examples
         --------
@@ -185,7 +162,12 @@ class TabularMDP:
         ([[0.5, 0.5], [0.0, 1.0]], [1.0, 0.0])
         """
         pi = as_policy_matrix(self, policy)
-        return np.einsum("sa,sat->st", pi, self.P), np.einsum("sa,sa->s", pi, self.R)
+        P_pi = np.einsum("sa,sat->st", pi, self.P)
+        r_pi = np.einsum("sa,sa->s", pi, self.R)
+        if zero_terminal:
+            P_pi[self.terminal_mask] = 0.0
+            r_pi[self.terminal_mask] = 0.0
+        return P_pi, r_pi
 
     # --------------------------------------------------------------- checking
     def check_state(self, state: Any, name: str = "state") -> int:
@@ -215,11 +197,7 @@ class TabularMDP:
         """
         s = self.check_state(state)
         a = self.check_action(action)
-        if not isinstance(rng, np.random.Generator):
-            raise ValueError(
-                f"rng must be a numpy Generator (np.random.default_rng(seed)), "
-                f"got {type(rng).__name__}"
-            )
+        rng = check_rng(rng)
         s_next = int(rng.choice(self.n_states, p=self.P[s, a]))
         return s_next, float(self.R[s, a]), bool(self.terminal_mask[s_next])
 
@@ -253,28 +231,7 @@ class TabularMDP:
         (16, 4, 5)
         """
         unwrapped = getattr(env, "unwrapped", env)
-        model = getattr(unwrapped, "P", None)
-        if not isinstance(model, dict) or not model:
-            raise ValueError(
-                "env must expose a toy-text model env.unwrapped.P "
-                "(dict: state -> action -> [(prob, next_state, reward, terminated)])"
-            )
-        S = len(model)
-        if set(model) != set(range(S)):
-            raise ValueError(f"env.unwrapped.P must be keyed by the states 0..{S - 1}")
-        A = len(model[0])
-        flat = []  # (s, a, prob, s_next, reward, terminated)
-        for s in range(S):
-            if len(model[s]) != A or set(model[s]) != set(range(A)):
-                raise ValueError(f"env.unwrapped.P[{s}] must list all {A} actions")
-            for a in range(A):
-                for prob, s_next, reward, terminated in model[s][a]:
-                    if not (isinstance(s_next, (int, np.integer)) and 0 <= s_next < S):
-                        raise ValueError(
-                            f"env.unwrapped.P[{s}][{a}] leads to state {s_next!r}, "
-                            f"outside 0..{S - 1}"
-                        )
-                    flat.append((s, a, prob, int(s_next), reward, bool(terminated)))
+        flat, S, A = _toy_text_transitions(unwrapped)
         P = np.zeros((S, A, S))
         R = np.zeros((S, A))
         into_terminal = np.zeros(S, dtype=bool)
@@ -283,20 +240,7 @@ class TabularMDP:
             R[s, a] += prob * reward
             if terminated and prob > 0:
                 into_terminal[s_next] = True
-        start = getattr(unwrapped, "initial_state_distrib", None)
-        if start is not None and np.shape(start) == (S,):
-            starts = np.asarray(start) > 0
-        else:
-            start, starts = None, np.ones(S, dtype=bool)
-        # Taxi's states with the passenger already delivered are reachable only
-        # after an episode ends, so only states reachable from a start are checked.
-        reachable = _reachable(P, into_terminal, start)
-        ambiguous = bool(np.any(into_terminal & starts)) or any(
-            prob > 0 and into_terminal[s_next] and not terminated
-            for s, _, prob, s_next, _, terminated in flat
-            if reachable[s] and not into_terminal[s]
-        )
-        if not ambiguous:
+        if not _needs_absorbing_state(unwrapped, flat, P, into_terminal):
             return cls(P, R, gamma, terminal=into_terminal)
         P = np.zeros((S + 1, A, S + 1))
         R = np.zeros((S + 1, A))
@@ -305,6 +249,104 @@ class TabularMDP:
             R[s, a] += prob * reward
         P[S, :, S] = 1.0
         return cls(P, R, gamma, terminal=np.arange(S + 1) == S)
+
+
+_Transition = tuple[int, int, float, int, float, bool]
+
+
+def _toy_text_transitions(unwrapped: Any) -> tuple[list[_Transition], int, int]:
+    """``env.unwrapped.P`` checked and flattened to ``(s, a, prob, s_next, reward,
+    terminated)`` tuples; also returns ``S`` and ``A``."""
+    model = getattr(unwrapped, "P", None)
+    if not isinstance(model, dict) or not model:
+        raise ValueError(
+            "env must expose a toy-text model env.unwrapped.P "
+            "(dict: state -> action -> [(prob, next_state, reward, terminated)])"
+        )
+    S = len(model)
+    if set(model) != set(range(S)):
+        raise ValueError(f"env.unwrapped.P must be keyed by the states 0..{S - 1}")
+    A = len(model[0])
+    flat = []
+    for s in range(S):
+        if len(model[s]) != A or set(model[s]) != set(range(A)):
+            raise ValueError(f"env.unwrapped.P[{s}] must list all {A} actions")
+        for a in range(A):
+            for prob, s_next, reward, terminated in model[s][a]:
+                if not (isinstance(s_next, (int, np.integer)) and 0 <= s_next < S):
+                    raise ValueError(
+                        f"env.unwrapped.P[{s}][{a}] leads to state {s_next!r}, "
+                        f"outside 0..{S - 1}"
+                    )
+                flat.append((s, a, prob, int(s_next), reward, bool(terminated)))
+    return flat, S, A
+
+
+def _needs_absorbing_state(
+    unwrapped: Any, flat: list[_Transition], P: np.ndarray, into_terminal: np.ndarray
+) -> bool:
+    """Whether a terminating transition lands in a state that can also start an
+    episode or be entered without ending it (see ``TabularMDP.from_gymnasium``)."""
+    S = P.shape[0]
+    start = getattr(unwrapped, "initial_state_distrib", None)
+    if start is not None and np.shape(start) == (S,):
+        starts = np.asarray(start) > 0
+    else:
+        start, starts = None, np.ones(S, dtype=bool)
+    if np.any(into_terminal & starts):
+        return True
+    # Taxi's states with the passenger already delivered are reachable only
+    # after an episode ends, so only states reachable from a start are checked.
+    reachable = _reachable(P, into_terminal, start)
+    return any(
+        prob > 0 and into_terminal[s_next] and not terminated
+        for s, _, prob, s_next, _, terminated in flat
+        if reachable[s] and not into_terminal[s]
+    )
+
+
+def _check_P(value: Any) -> np.ndarray:
+    """``P`` as a float ``(S, A, S)`` array of probabilities whose rows sum to 1."""
+    P = _as_real_array(value, "P")
+    if P.ndim != 3 or P.shape[0] != P.shape[2] or P.shape[0] == 0 or P.shape[1] == 0:
+        raise ValueError(
+            f"P must have shape (S, A, S) with S, A >= 1, got shape {P.shape}"
+        )
+    if not np.all(np.isfinite(P)):
+        s, a, s2 = np.argwhere(~np.isfinite(P))[0]
+        raise ValueError(f"P[{s}, {a}, {s2}] is {P[s, a, s2]}; P must be finite")
+    if np.any(P < 0):
+        s, a, s2 = np.argwhere(P < 0)[0]
+        raise ValueError(
+            f"P[{s}, {a}, {s2}] = {P[s, a, s2]:g} is negative; "
+            "probabilities must be >= 0"
+        )
+    sums = P.sum(axis=2)
+    bad = np.abs(sums - 1.0) > _ATOL
+    if np.any(bad):
+        s, a = np.argwhere(bad)[0]
+        off = sums[s, a] - 1.0
+        raise ValueError(
+            f"P[{s}, {a}] sums to {_sum_text(sums[s, a])} (off by {off:.2g}); each "
+            f"P[s, a] must sum to 1 within {_ATOL:g} (normalize in float64: "
+            "P / P.sum(axis=2, keepdims=True))"
+        )
+    return P
+
+
+def _check_terminal(terminal: Any, S: int) -> np.ndarray | None:
+    """The terminal mask as a fresh boolean ``(S,)`` array (None stays None)."""
+    if terminal is None:
+        return None
+    terminal = np.asarray(terminal)
+    if terminal.shape != (S,):
+        raise ValueError(
+            f"terminal must be a boolean mask of shape (S,) = ({S},), "
+            f"got shape {terminal.shape}"
+        )
+    if terminal.dtype != bool and not np.all(np.isin(terminal, (0, 1))):
+        raise ValueError("terminal must hold booleans (True for terminal)")
+    return terminal.astype(bool)  # a copy
 
 
 def _as_real_array(value: Any, name: str) -> np.ndarray:
@@ -369,22 +411,9 @@ def as_policy_matrix(mdp: TabularMDP, policy: Any) -> np.ndarray:
     S, A = mdp.n_states, mdp.n_actions
     pi = np.asarray(policy)
     if pi.shape == (S,):
-        if not (np.issubdtype(pi.dtype, np.integer) or pi.dtype == bool):
-            if np.issubdtype(pi.dtype, np.floating) and np.all(pi == np.round(pi)):
-                pi = pi.astype(int)
-            else:
-                raise ValueError(
-                    f"policy of shape ({S},) must hold integer actions, "
-                    f"got dtype {pi.dtype}"
-                )
-        bad = (pi < 0) | (pi >= A)
-        if np.any(bad):
-            s = int(np.flatnonzero(bad)[0])
-            raise ValueError(
-                f"policy[{s}] = {int(pi[s])} is not an action in [0, {A - 1}]"
-            )
+        pi = _action_indices(pi, A)
         out = np.zeros((S, A))
-        out[np.arange(S), pi.astype(int)] = 1.0
+        out[np.arange(S), pi] = 1.0
         return out
     if pi.shape == (S, A):
         pi = pi.astype(float)
@@ -398,13 +427,39 @@ def as_policy_matrix(mdp: TabularMDP, policy: Any) -> np.ndarray:
         if np.any(bad):
             s = int(np.flatnonzero(bad)[0])
             raise ValueError(
-                f"policy[{s}] sums to {sums[s]:.6g}; each row pi[s] must sum to 1"
+                f"policy[{s}] sums to {_sum_text(sums[s])}; each row pi[s] must sum "
+                "to 1"
             )
         return pi
     raise ValueError(
         f"policy must have shape (S,) = ({S},) of actions or (S, A) = ({S}, {A}) "
         f"of probabilities, got shape {pi.shape}"
     )
+
+
+def _action_indices(pi: np.ndarray, A: int) -> np.ndarray:
+    """A deterministic ``(S,)`` policy as int actions in ``[0, A)``, or a
+    ``ValueError`` naming the first entry that is not an action."""
+    if pi.dtype == bool:
+        pi = pi.astype(int)
+    elif not np.issubdtype(pi.dtype, np.integer):
+        if not np.issubdtype(pi.dtype, np.floating):
+            raise ValueError(
+                f"policy of shape ({pi.shape[0]},) must hold integer actions, "
+                f"got dtype {pi.dtype}"
+            )
+        whole = np.isfinite(pi) & (pi == np.round(np.where(np.isfinite(pi), pi, 0)))
+        if not whole.all():
+            s = int(np.flatnonzero(~whole)[0])
+            raise ValueError(
+                f"policy[{s}] = {float(pi[s])} is not an action (actions are the "
+                f"integers 0 .. {A - 1})"
+            )
+    bad = (pi < 0) | (pi >= A)
+    if np.any(bad):
+        s = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"policy[{s}] = {pi[s]:g} is not an action in [0, {A - 1}]")
+    return pi.astype(int)
 
 
 # ------------------------------------------------------------------- simulation
@@ -453,13 +508,8 @@ def sample_trajectory(
     """
     pi = as_policy_matrix(mdp, policy)
     s = mdp.check_state(start, "start")
-    if not isinstance(rng, np.random.Generator):
-        raise ValueError(
-            f"rng must be a numpy Generator (np.random.default_rng(seed)), "
-            f"got {type(rng).__name__}"
-        )
-    if not isinstance(max_steps, (int, np.integer)) or max_steps < 0:
-        raise ValueError(f"max_steps must be a non-negative integer, got {max_steps!r}")
+    rng = check_rng(rng)
+    max_steps = check_int(max_steps, "max_steps", low=0)
     states, actions, rewards = [s], [], []
     terminated = bool(mdp.terminal_mask[s])
     for _ in range(max_steps):

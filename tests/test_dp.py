@@ -11,8 +11,11 @@ from hypothesis import strategies as st
 
 from rlbook.dp import (
     BellmanModel,
+    _greedy,
+    _paths_to_terminal,
     bellman_expectation,
     bellman_optimality,
+    expected_return_within,
     greedy_policy,
     iterative_policy_evaluation,
     optimal_actions,
@@ -22,7 +25,7 @@ from rlbook.dp import (
     q_from_v,
     value_iteration,
 )
-from rlbook.envs.gridworld import example_3_5, example_4_1
+from rlbook.envs.gridworld import GridWorldEnv, example_3_5, example_4_1
 from rlbook.mdp import TabularMDP, uniform_random_policy
 
 BOOK = pd.read_csv(
@@ -409,3 +412,118 @@ def test_optimality_sweeps_is_value_iteration():
 def test_bellman_model_bad_input(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+# ----------------------------------------- gamma = 1 tie-break, unreachable ends
+def _greedy_old_rule(mdp, Q, atol=1e-9):
+    """The former tie-break: a backward search re-summing P over the settled set."""
+    best = np.argmax(Q, axis=1)
+    tied = optimal_actions(Q, atol=atol)
+    settled = mdp.terminal_mask.copy()
+    policy = best.copy()
+    while True:
+        reach = (mdp.P[:, :, settled].sum(axis=2) > 0) & tied & ~settled[:, None]
+        new = reach.any(axis=1)
+        if not new.any():
+            return policy
+        policy[new] = np.argmax(reach[new], axis=1)
+        settled |= new
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_breadth_first_tie_break_agrees_with_the_old_rule(seed):
+    rng = np.random.default_rng(seed)
+    rows, cols = rng.integers(2, 7, size=2)
+    cells = [(r, c) for r in range(rows) for c in range(cols)]
+    picks = rng.permutation(len(cells))
+    terminals = [cells[i] for i in picks[:2]]
+    walls = [cells[i] for i in picks[2 : 2 + min(rng.integers(0, 4), len(cells) - 3)]]
+    env = GridWorldEnv(rows, cols, terminals=terminals, walls=walls, step_reward=-1.0)
+    mdp = env.to_mdp(1.0)
+    V = np.round(rng.normal(size=mdp.n_states))
+    for Q in (
+        q_from_v(mdp, V),
+        np.round(rng.normal(size=(mdp.n_states, 4))),  # many random ties
+        np.zeros((mdp.n_states, 4)),
+    ):
+        np.testing.assert_array_equal(_greedy(mdp, Q), _greedy_old_rule(mdp, Q))
+
+
+def test_tie_break_is_one_pass_per_layer_on_a_100_by_50_grid():
+    """The search runs over the positive-probability edges only: a 100 x 50 grid
+    (5000 states, 200 layers) is settled in one breadth-first pass (the former
+    rule re-summed the dense P over every settled state for every layer)."""
+    env = GridWorldEnv(100, 50, terminals=[(0, 0)], step_reward=-1.0)
+    s, a, t = (
+        np.array(x)
+        for x in zip(
+            *(
+                (s, a, nxt)
+                for s in env.P
+                for a in env.P[s]
+                for _, nxt, _, _ in env.P[s][a]
+            ),
+            strict=True,
+        )
+    )
+    terminal = env.terminal_mask
+    settled, action = _paths_to_terminal((s, a, t), terminal)
+    assert settled.all() and (action[~terminal] >= 0).all()
+    row, col = np.divmod(np.arange(env.n_states), env.cols)
+    # every chosen move is a shortest-path step towards (0, 0): up or left,
+    # whichever comes first in the action order (UP = 0 < LEFT = 3)
+    want = np.where(row > 0, 0, 3)
+    np.testing.assert_array_equal(action[~terminal], want[~terminal])
+
+
+def test_greedy_policy_on_a_long_corridor_ends_its_episodes():
+    env = GridWorldEnv(1, 600, terminals=[(0, 0)], step_reward=0.0)
+    mdp = env.to_mdp(1.0)
+    policy = greedy_policy(mdp, np.zeros(mdp.n_states))  # every action tied
+    assert (policy[1:] == 3).all()  # LEFT, towards the end
+
+
+def test_value_iteration_gamma_one_with_an_unreachable_terminal_is_an_error():
+    # state 0 loops on itself under both actions; state 1 is terminal
+    P = [[[1.0, 0.0], [1.0, 0.0]], [[0.0, 1.0], [0.0, 1.0]]]
+    mdp = TabularMDP(P, [[-1.0, -1.0], [0.0, 0.0]], 1.0, terminal=[False, True])
+    with pytest.raises(ValueError, match=r"from states \[0\] no action sequence"):
+        value_iteration(mdp)
+    assert value_iteration(mdp.with_gamma(0.9)).converged
+
+
+# ------------------------------------------------------ finite-horizon evaluation
+def test_expected_return_within_matches_policy_evaluation_for_long_horizon():
+    import gymnasium as gym
+
+    mdp = TabularMDP.from_gymnasium(gym.make("FrozenLake-v1"), gamma=1.0)
+    policy = value_iteration(mdp.with_gamma(0.99)).policy
+    v = policy_evaluation(mdp, policy)[0]
+    assert expected_return_within(mdp, policy, 0, 5000) == pytest.approx(v, abs=1e-9)
+    # the 100-step time limit costs success probability
+    assert expected_return_within(mdp, policy, 0, 100) < v - 0.05
+
+
+def test_expected_return_within_by_hand():
+    mdp = TabularMDP(
+        [[[0.5, 0.5]], [[0.0, 1.0]]], [[0.5], [0.0]], 1.0, terminal=[False, True]
+    )
+    assert expected_return_within(mdp, [0, 0], 0, 1) == pytest.approx(0.5)
+    assert expected_return_within(mdp, [0, 0], [0.5, 0.5], 2) == pytest.approx(0.375)
+
+
+@pytest.mark.parametrize(
+    "policy, start, horizon, match",
+    [
+        ([0, 0], 0, 0, r"horizon must be an integer >= 1"),
+        ([0, 0], 5, 3, r"start = 5 is out of range"),
+        ([0, 0], [0.2, 0.2], 3, r"start must be a state or a distribution"),
+        ([0, 3], 0, 3, r"policy\[1\] = 3 is not an action"),
+    ],
+)
+def test_expected_return_within_errors(policy, start, horizon, match):
+    mdp = TabularMDP(
+        [[[0.5, 0.5]], [[0.0, 1.0]]], [[0.5], [0.0]], 1.0, terminal=[False, True]
+    )
+    with pytest.raises(ValueError, match=match):
+        expected_return_within(mdp, policy, start, horizon)

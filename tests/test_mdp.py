@@ -47,7 +47,7 @@ def test_shapes_and_read_only():
             np.zeros((2, 1)),
             0.9,
             None,
-            r"P\[0, 0\] sums to 0.97; each P\[s, a\] must sum to 1",
+            r"P\[0, 0\] sums to 0.97 \(off by -0.03\); each P\[s, a\] must sum to 1",
         ),
         (
             np.array([[[np.nan, 1.0]], [[0.5, 0.5]]]),
@@ -68,9 +68,9 @@ def test_shapes_and_read_only():
             np.zeros((2, 1)),
             1.5,
             None,
-            r"gamma must be in \[0, 1\]",
+            r"gamma must be >= 0 and <= 1, got 1.5",
         ),
-        (np.full((2, 1, 2), 0.5), np.zeros((2, 1)), -0.1, None, r"gamma must be in"),
+        (np.full((2, 1, 2), 0.5), np.zeros((2, 1)), -0.1, None, r"gamma must be >= 0"),
         (
             np.full((2, 1, 2), 0.5),
             np.zeros((2, 1)),
@@ -155,7 +155,7 @@ def test_sample_trajectory_stops_at_terminal_and_returns_discounted():
     assert traj.states.tolist() == [0, 1, 2]
     assert traj.rewards.tolist() == [1.0, 2.0] and traj.terminated
     assert traj.discounted_return(0.5) == pytest.approx(2.0)
-    with pytest.raises(ValueError, match="max_steps must be a non-negative integer"):
+    with pytest.raises(ValueError, match="max_steps must be an integer >= 0"):
         sample_trajectory(chain(), [0, 0, 0], 0, -1, np.random.default_rng(0))
 
 
@@ -164,7 +164,10 @@ def test_sample_trajectory_stops_at_terminal_and_returns_discounted():
     [
         ([0, 1], r"policy must have shape \(S,\) = \(3,\)"),
         ([0, 2, 0], r"policy\[1\] = 2 is not an action in \[0, 1\]"),
-        ([0.5, 0, 0], "must hold integer actions"),
+        ([0.5, 0, 0], r"policy\[0\] = 0.5 is not an action"),
+        ([np.inf, 0, 0], r"policy\[0\] = inf is not an action"),
+        ([np.nan, 0, 0], r"policy\[0\] = nan is not an action"),
+        (["a", "b", "c"], "must hold integer actions"),
         ([[0.5, 0.5], [1.0, 0.0], [0.3, 0.6]], r"policy\[2\] sums to 0.9"),
         ([[1.5, -0.5], [1.0, 0.0], [0.5, 0.5]], r"policy\[0, 1\] = -0.5"),
     ],
@@ -343,3 +346,18 @@ def test_with_gamma_keeps_the_model():
     other = mdp.with_gamma(0.5)
     assert other.gamma == 0.5 and np.array_equal(other.P, mdp.P)
     assert np.array_equal(other.terminal, mdp.terminal)
+
+
+def test_float32_row_off_by_1e7_prints_enough_digits():
+    P = np.array([[[0.5, 0.5]], [[0.5, 0.4999999]]], dtype=np.float32)
+    with pytest.raises(ValueError, match=r"P\[1, 0\] sums to 0.9999999 \(off by"):
+        TabularMDP(P, np.zeros((2, 1)), 0.9)
+
+
+def test_policy_model_zero_terminal():
+    P = [[[0.5, 0.5], [0.0, 1.0]], [[0.0, 1.0], [0.0, 1.0]]]
+    mdp = TabularMDP(P, [[1.0, 2.0], [3.0, 3.0]], 1.0, terminal=[False, True])
+    P_pi, r_pi = mdp.policy_model([0, 0])
+    assert P_pi.tolist() == [[0.5, 0.5], [0.0, 1.0]] and r_pi.tolist() == [1.0, 3.0]
+    P_pi, r_pi = mdp.policy_model([0, 0], zero_terminal=True)
+    assert P_pi.tolist() == [[0.5, 0.5], [0.0, 0.0]] and r_pi.tolist() == [1.0, 0.0]

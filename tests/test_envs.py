@@ -146,7 +146,18 @@ def test_render_ansi():
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        ({"rows": 0}, "rows must be a positive integer"),
+        ({"rows": 0}, "rows must be an integer >= 1"),
+        ({"rows": True}, "rows must be an integer >= 1, got True"),
+        ({"step_reward": float("nan")}, "step_reward must be a finite number"),
+        ({"off_grid_reward": "x"}, "off_grid_reward must be a number"),
+        (
+            {"walls": [(1, 1)], "teleports": {(0, 0): ((1, 1), 1.0)}},
+            r"teleport \(0, 0\) leads onto the wall \(1, 1\)",
+        ),
+        (
+            {"teleports": {(0, 0): ((1, 1), float("inf"))}},
+            r"the reward of teleport \(0, 0\) must be a finite number",
+        ),
         ({"walls": [(5, 5)]}, r"walls cell \(5, 5\) is outside the 4x4 grid"),
         (
             {"walls": [(0, 0)], "terminals": [(0, 0)]},
@@ -156,7 +167,7 @@ def test_render_ansi():
             {"start_cells": [(0, 0)], "terminals": [(0, 0)]},
             "start_cells must be non-empty free",
         ),
-        ({"max_episode_steps": 0}, "max_episode_steps must be >= 1 or None"),
+        ({"max_episode_steps": 0}, "max_episode_steps must be an integer >= 1"),
         ({"render_mode": "human"}, "render_mode must be None or 'ansi'"),
         ({"walls": ["ab"]}, r"walls must hold \(row, col\) pairs"),
     ],
@@ -169,9 +180,10 @@ def test_gridworld_bad_arguments(kwargs, match):
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        ({"width": 0}, "width must be a positive integer"),
-        ({"drift": 0.7}, r"drift must be in \[0, 0.5\]"),
-        ({"max_episode_steps": 0}, "max_episode_steps must be a positive integer"),
+        ({"width": 0}, "width must be an integer >= 1"),
+        ({"drift": 0.7}, r"drift must be >= 0 and <= 0.5"),
+        ({"drift": float("nan")}, r"drift must be a finite number"),
+        ({"max_episode_steps": 0}, "max_episode_steps must be an integer >= 1"),
     ],
 )
 def test_robot_bad_arguments(kwargs, match):

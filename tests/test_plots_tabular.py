@@ -71,3 +71,31 @@ def test_plot_grid_paths(ax):
 def test_plot_grid_paths_rejects_bad_state(ax):
     with pytest.raises(ValueError, match=r"path 'x' must be states in \[0, 47\]"):
         plot_grid_paths(ax, {"x": [36, 48]})
+
+
+# ------------------------------------------------------------ plots.grid
+def test_plot_values_rejects_a_scalar(ax):
+    from rlbook.plots.grid import plot_values
+
+    with pytest.raises(ValueError, match=r"V must be an array with one entry per cell"):
+        plot_values(ax, 3.0, (2, 2))
+    with pytest.raises(ValueError, match=r"mask must be an array"):
+        plot_values(ax, np.zeros(4), (2, 2), mask=True)
+
+
+def test_plot_values_shared_scale_and_terminal_cells(ax):
+    from rlbook.plots.grid import plot_values
+
+    im = plot_values(
+        ax, np.arange(4.0), (2, 2), vmin=-10, vmax=10, terminal=[1, 0, 0, 1]
+    )
+    assert im.norm.vmin == -10 and im.norm.vmax == 10
+    hatched = [p for p in ax.patches if p.get_hatch() == "//"]
+    assert [p.get_xy() for p in hatched] == [(-0.5, -0.5), (0.5, 0.5)]
+
+
+def test_gridworld_arrows_use_the_environment_deltas():
+    from rlbook.envs.gridworld import ACTION_DELTAS
+    from rlbook.plots.grid import CLIFFWALKING_ACTIONS, GRIDWORLD_ACTIONS
+
+    assert GRIDWORLD_ACTIONS is ACTION_DELTAS and CLIFFWALKING_ACTIONS is ACTION_DELTAS

@@ -16,12 +16,23 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from rlbook._validate import check_int, check_number
 from rlbook.mdp import TabularMDP
 
-__all__ = ["UP", "RIGHT", "DOWN", "LEFT", "GridWorldEnv", "example_3_5", "example_4_1"]
+__all__ = [
+    "ACTION_DELTAS",
+    "DOWN",
+    "LEFT",
+    "RIGHT",
+    "UP",
+    "GridWorldEnv",
+    "example_3_5",
+    "example_4_1",
+]
 
 UP, RIGHT, DOWN, LEFT = 0, 1, 2, 3
-_DELTAS = ((-1, 0), (0, 1), (1, 0), (0, -1))
+#: ``(drow, dcol)`` of actions 0..3 = UP, RIGHT, DOWN, LEFT (also CliffWalking's order)
+ACTION_DELTAS: tuple[tuple[int, int], ...] = ((-1, 0), (0, 1), (1, 0), (0, -1))
 Cell = tuple[int, int]
 
 
@@ -76,22 +87,32 @@ class GridWorldEnv(gym.Env):
         max_episode_steps: int | None = 100,
         render_mode: str | None = None,
     ) -> None:
-        for name, n in (("rows", rows), ("cols", cols)):
-            if not isinstance(n, (int, np.integer)) or n < 1:
-                raise ValueError(f"{name} must be a positive integer, got {n!r}")
-        self.rows, self.cols = int(rows), int(cols)
+        self.rows = check_int(rows, "rows", low=1)
+        self.cols = check_int(cols, "cols", low=1)
         self.walls = frozenset(self._cell(c, "walls") for c in walls)
         self.terminals = frozenset(self._cell(c, "terminals") for c in terminals)
         self.teleports = {
-            self._cell(c, "teleports"): (self._cell(t, "teleports target"), float(r))
+            self._cell(c, "teleports"): (
+                self._cell(t, "teleports target"),
+                check_number(r, f"the reward of teleport {tuple(c)}"),
+            )
             for c, (t, r) in (teleports or {}).items()
         }
         clash = self.walls & (self.terminals | set(self.teleports))
         if clash:
             raise ValueError(f"cells {sorted(clash)} cannot be walls and also special")
-        self.step_reward = float(step_reward)
+        onto_wall = sorted(c for c, (t, _) in self.teleports.items() if t in self.walls)
+        if onto_wall:
+            c = onto_wall[0]
+            raise ValueError(
+                f"teleport {c} leads onto the wall {self.teleports[c][0]}; walls can "
+                "never be occupied"
+            )
+        self.step_reward = check_number(step_reward, "step_reward")
         self.off_grid_reward = (
-            self.step_reward if off_grid_reward is None else float(off_grid_reward)
+            self.step_reward
+            if off_grid_reward is None
+            else check_number(off_grid_reward, "off_grid_reward")
         )
         free = [
             (r, c)
@@ -110,10 +131,8 @@ class GridWorldEnv(gym.Env):
         #: toy-text convention: the start distribution (uniform over start_cells)
         self.initial_state_distrib = np.zeros(self.rows * self.cols)
         self.initial_state_distrib[self.start_states] = 1.0 / len(self.start_states)
-        if max_episode_steps is not None and max_episode_steps < 1:
-            raise ValueError(
-                f"max_episode_steps must be >= 1 or None, got {max_episode_steps}"
-            )
+        if max_episode_steps is not None:
+            max_episode_steps = check_int(max_episode_steps, "max_episode_steps", low=1)
         self.max_episode_steps = max_episode_steps
         if render_mode not in (None, "ansi"):
             raise ValueError(f"render_mode must be None or 'ansi', got {render_mode!r}")
@@ -171,7 +190,7 @@ class GridWorldEnv(gym.Env):
         if cell in self.teleports:
             target, reward = self.teleports[cell]
             return target, reward, target in self.terminals
-        dr, dc = _DELTAS[action]
+        dr, dc = ACTION_DELTAS[action]
         r, c = cell[0] + dr, cell[1] + dc
         if not (0 <= r < self.rows and 0 <= c < self.cols) or (r, c) in self.walls:
             return cell, self.off_grid_reward, False

@@ -13,6 +13,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from rlbook._validate import check_int, check_number
 from rlbook.mdp import TabularMDP
 
 __all__ = ["FORWARD", "LEFT", "RIGHT", "WalkingRobotEnv"]
@@ -62,18 +63,9 @@ class WalkingRobotEnv(gym.Env):
         max_episode_steps: int = 50,
         render_mode: str | None = None,
     ) -> None:
-        if not isinstance(width, (int, np.integer)) or width < 1:
-            raise ValueError(f"width must be a positive integer, got {width!r}")
-        if not 0.0 <= drift <= 0.5:
-            raise ValueError(f"drift must be in [0, 0.5], got {drift}")
-        if (
-            not isinstance(max_episode_steps, (int, np.integer))
-            or max_episode_steps < 1
-        ):
-            raise ValueError(
-                "max_episode_steps must be a positive integer, "
-                f"got {max_episode_steps!r}"
-            )
+        width = check_int(width, "width", low=1)
+        drift = check_number(drift, "drift", low=0, high=0.5)
+        max_episode_steps = check_int(max_episode_steps, "max_episode_steps", low=1)
         if render_mode not in (None, "ansi"):
             raise ValueError(f"render_mode must be None or 'ansi', got {render_mode!r}")
         self.width = int(width)

@@ -12,7 +12,10 @@ from collections.abc import Sequence
 from typing import Any
 
 import matplotlib
+import matplotlib.patches
 import numpy as np
+
+from rlbook.envs.gridworld import ACTION_DELTAS
 
 __all__ = [
     "CLIFFWALKING_ACTIONS",
@@ -23,8 +26,8 @@ __all__ = [
 ]
 
 #: (drow, dcol) of actions 0..3 = UP, RIGHT, DOWN, LEFT (gridworlds, CliffWalking)
-GRIDWORLD_ACTIONS: tuple[tuple[int, int], ...] = ((-1, 0), (0, 1), (1, 0), (0, -1))
-CLIFFWALKING_ACTIONS = GRIDWORLD_ACTIONS
+GRIDWORLD_ACTIONS = ACTION_DELTAS
+CLIFFWALKING_ACTIONS = ACTION_DELTAS
 #: (drow, dcol) of FrozenLake's actions 0..3 = LEFT, DOWN, RIGHT, UP
 FROZENLAKE_ACTIONS: tuple[tuple[int, int], ...] = ((0, -1), (1, 0), (0, 1), (-1, 0))
 
@@ -34,6 +37,11 @@ def _grid(values: Any, shape: Sequence[int], name: str) -> np.ndarray:
     if len(shape) != 2 or min(shape) < 1:
         raise ValueError(f"shape must be (rows, cols) of positive ints, got {shape}")
     arr = np.asarray(values)
+    if arr.ndim == 0:
+        raise ValueError(
+            f"{name} must be an array with one entry per cell "
+            f"({shape[0] * shape[1]} for shape {shape}), got a scalar {values!r}"
+        )
     if arr.shape[0] != shape[0] * shape[1]:
         raise ValueError(
             f"{name} has {arr.shape[0]} entries but shape {shape} has "
@@ -54,6 +62,9 @@ def plot_values(
     fontsize: float | None = None,
     colorbar: bool = False,
     corner_numbers: bool = False,
+    vmin: float | None = None,
+    vmax: float | None = None,
+    terminal: Any = None,
 ) -> Any:
     """Heat map of state values with each value written in its cell.
 
@@ -72,6 +83,12 @@ def plot_values(
     corner_numbers : bool
         Write the numbers in the top-left corner of each cell instead of its
         centre, leaving room for :func:`plot_policy`'s arrows.
+    vmin, vmax : float, optional
+        Ends of the colour scale (default: this panel's own minimum and maximum).
+        Give every panel of a comparison the same ``vmin, vmax`` -- and one colour
+        bar -- so that equal colours mean equal values across the panels.
+    terminal : array_like of bool, shape (rows * cols,), optional
+        Terminal cells, drawn hatched (their value is 0 by definition).
 
     Returns
     -------
@@ -87,7 +104,9 @@ def plot_values(
     )
     shown = np.ma.masked_array(grid, hidden)
     cm = matplotlib.colormaps[cmap].with_extremes(bad="0.75")
-    im = ax.imshow(shown, cmap=cm)
+    im = ax.imshow(shown, cmap=cm, vmin=vmin, vmax=vmax)
+    if terminal is not None:
+        _hatch(ax, _grid(terminal, shape, "terminal").astype(bool), cols)
     if fmt:
         size = fontsize or max(6.0, 12.0 - 0.6 * max(rows, cols))
         dx, dy, ha, va = (
@@ -124,6 +143,24 @@ def plot_values(
     if colorbar:
         ax.figure.colorbar(im, ax=ax, fraction=0.046, pad=0.04)
     return im
+
+
+def _hatch(ax: Any, cells: np.ndarray, cols: int) -> None:
+    """Hatch the cells where ``cells`` (flat, row-major) is true."""
+    for s in np.flatnonzero(cells):
+        r, c = divmod(int(s), cols)
+        ax.add_patch(
+            matplotlib.patches.Rectangle(
+                (c - 0.5, r - 0.5),
+                1,
+                1,
+                fill=False,
+                hatch="//",
+                edgecolor="0.35",
+                linewidth=0,
+                label="terminal" if s == np.flatnonzero(cells)[0] else None,
+            )
+        )
 
 
 def plot_policy(

@@ -295,8 +295,9 @@ def check_bellman_backup(fn: Callable[[Any, Any, float, Any], Any]) -> int:
         arr = np.asarray(got) if got is not None else None
         if arr is not None and arr.shape == (S, A):
             fail(
-                f"{what}: return one value per state, shape ({S},), not the {arr.shape} "
-                "action values: the backup keeps the best action of each state"
+                f"{what}: return one value per state, shape ({S},), not the "
+                f"{arr.shape} action values: the backup keeps the best action of "
+                "each state"
             )
         if arr is not None and arr.shape == (A,) and A != S:
             fail(
@@ -328,17 +329,22 @@ def _early_stop_hint(mdp: TabularMDP, got: np.ndarray, tol: float) -> str:
     """Name the stopping rule that reproduces ``got``, if a common wrong one does."""
     run = value_iteration(mdp, tol=1e-13, max_iter=10_000, record=True)
     changes = np.abs(np.diff(run.history, axis=0))  # (sweeps, S)
-    rules = {
+    at_state_0 = (
         "you stopped when state 0 stopped changing; stop only when the change of "
-        "EVERY state is below tol (the largest change, np.max(np.abs(new - V)))": changes[
-            :, 0
-        ]
-        < tol,
-        "you stopped on the mean change; the mean hides one state that still moves: "
-        "stop on the largest change, np.max(np.abs(new - V))": changes.mean(axis=1)
-        < tol,
-        "you stopped too early: use the tolerance you were given (the largest change "
-        "must be below tol itself)": changes.max(axis=1) < 10 * tol,
+        "EVERY state is below tol (the largest change, np.max(np.abs(new - V)))"
+    )
+    on_mean = (
+        "you stopped on the mean change; the mean hides one state that still "
+        "moves: stop on the largest change, np.max(np.abs(new - V))"
+    )
+    loose = (
+        "you stopped too early: use the tolerance you were given (the largest "
+        "change must be below tol itself)"
+    )
+    rules = {
+        at_state_0: changes[:, 0] < tol,
+        on_mean: changes.mean(axis=1) < tol,
+        loose: changes.max(axis=1) < 10 * tol,
     }
     for hint, stop in rules.items():
         k = int(np.argmax(stop)) + 1 if stop.any() else None

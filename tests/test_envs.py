@@ -203,3 +203,20 @@ def test_cs229_cartpole_is_registered():
     env = gym.make("rlbook/CS229CartPole-v0")
     obs, info = env.reset(seed=0)
     assert obs.tolist() == [0.0, 0.0, 0.0, 0.0] and info["state"] == 85
+
+
+def test_robot_transition_diagram_draws_every_forward_transition():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from rlbook.envs.robot import plot_transitions
+
+    env = WalkingRobotEnv()
+    fig, ax = plt.subplots()
+    arrows = plot_transitions(ax, env)
+    assert len(arrows) == sum(len(env.P[s][0]) for s in range(env.width))
+    with pytest.raises(ValueError, match="action"):
+        plot_transitions(ax, env, action=3)
+    plt.close(fig)

@@ -13,10 +13,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from rlbook._validate import check_int, check_number
+from rlbook._validate import check_index, check_int, check_number
 from rlbook.mdp import TabularMDP
 
-__all__ = ["FORWARD", "LEFT", "RIGHT", "WalkingRobotEnv"]
+__all__ = ["FORWARD", "LEFT", "RIGHT", "WalkingRobotEnv", "plot_transitions"]
 
 FORWARD, LEFT, RIGHT = 0, 1, 2
 
@@ -137,3 +137,81 @@ class WalkingRobotEnv(gym.Env):
             + "".join("R" if y == self.s else "." for y in range(self.width))
             + "|\n"
         )
+
+
+def plot_transitions(ax: Any, env: WalkingRobotEnv, action: int = FORWARD) -> list:
+    """Draw the robot's transition diagram for one action, read from ``env.P``.
+
+    One circle per cell (and one for "fallen"); an arrow for every transition of
+    ``action`` with positive probability, labelled ``probability, reward``.
+
+    Returns
+    -------
+    list of the arrow annotations (one per transition drawn).
+    """
+    from matplotlib.patches import Circle
+
+    env = getattr(env, "unwrapped", env)
+    check_index(action, 3, "action")
+    W = env.width
+    pos = {y: (2.0 * y, 0.0) for y in range(W)} | {W: (W - 1.0, -2.6)}
+    for s, (x, y) in pos.items():
+        ax.add_patch(Circle((x, y), 0.42, fc="white", ec="k", lw=1.2))
+        ax.text(
+            x,
+            y,
+            "fallen" if s == W else str(s),
+            ha="center",
+            va="center",
+            fontsize=9 if s == W else 11,
+        )
+    arrows = []
+    for s in range(W):
+        for p, s2, r, _ in env.P[s][action]:
+            (x1, y1), (x2, y2) = pos[s], pos[s2]
+            label = f"{p:.1f}, {r:+.0f}"
+            if s2 == s:  # a loop above the cell
+                arrows.append(
+                    ax.annotate(
+                        "",
+                        xy=(x1 + 0.2, y1 + 0.4),
+                        xytext=(x1 - 0.2, y1 + 0.4),
+                        arrowprops={
+                            "arrowstyle": "->",
+                            "lw": 1.0,
+                            "connectionstyle": "arc3,rad=-2.2",
+                        },
+                    )
+                )
+                ax.text(x1, y1 + 1.05, label, ha="center", fontsize=8)
+                continue
+            bend = 0.35 if s2 != W else 0.0
+            arrows.append(
+                ax.annotate(
+                    "",
+                    xy=(x2, y2),
+                    xytext=(x1, y1),
+                    arrowprops={
+                        "arrowstyle": "->",
+                        "lw": 1.0,
+                        "shrinkA": 12,
+                        "shrinkB": 12,
+                        "connectionstyle": f"arc3,rad={bend}",
+                    },
+                )
+            )
+            mx, my = (x1 + x2) / 2, (y1 + y2) / 2
+            off = -0.55 if s2 > s else 0.35
+            ax.text(
+                mx,
+                my + (off if s2 != W else 0.0),
+                label,
+                ha="center",
+                fontsize=8,
+                color="0.2",
+            )
+    ax.set_xlim(-1.0, 2.0 * W - 1.0)
+    ax.set_ylim(-3.3, 1.6)
+    ax.set_aspect("equal")
+    ax.axis("off")
+    return arrows

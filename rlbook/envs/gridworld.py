@@ -91,23 +91,7 @@ class GridWorldEnv(gym.Env):
         self.cols = check_int(cols, "cols", low=1)
         self.walls = frozenset(self._cell(c, "walls") for c in walls)
         self.terminals = frozenset(self._cell(c, "terminals") for c in terminals)
-        self.teleports = {
-            self._cell(c, "teleports"): (
-                self._cell(t, "teleports target"),
-                check_number(r, f"the reward of teleport {tuple(c)}"),
-            )
-            for c, (t, r) in (teleports or {}).items()
-        }
-        clash = self.walls & (self.terminals | set(self.teleports))
-        if clash:
-            raise ValueError(f"cells {sorted(clash)} cannot be walls and also special")
-        onto_wall = sorted(c for c, (t, _) in self.teleports.items() if t in self.walls)
-        if onto_wall:
-            c = onto_wall[0]
-            raise ValueError(
-                f"teleport {c} leads onto the wall {self.teleports[c][0]}; walls can "
-                "never be occupied"
-            )
+        self.teleports = self._check_teleports(teleports or {})
         self.step_reward = check_number(step_reward, "step_reward")
         self.off_grid_reward = (
             self.step_reward
@@ -145,6 +129,30 @@ class GridWorldEnv(gym.Env):
         self._t = 0
 
     # ----------------------------------------------------------------- cells
+    def _check_teleports(
+        self, teleports: Mapping[Cell, tuple[Cell, float]]
+    ) -> dict[Cell, tuple[Cell, float]]:
+        """Teleports as ``{cell: (target, reward)}``: finite rewards, no wall
+        involved (walls are never occupied)."""
+        checked = {
+            self._cell(c, "teleports"): (
+                self._cell(t, "teleports target"),
+                check_number(r, f"the reward of teleport {tuple(c)}"),
+            )
+            for c, (t, r) in teleports.items()
+        }
+        clash = self.walls & (self.terminals | set(checked))
+        if clash:
+            raise ValueError(f"cells {sorted(clash)} cannot be walls and also special")
+        onto_wall = sorted(c for c, (t, _) in checked.items() if t in self.walls)
+        if onto_wall:
+            c = onto_wall[0]
+            raise ValueError(
+                f"teleport {c} leads onto the wall {checked[c][0]}; walls can "
+                "never be occupied"
+            )
+        return checked
+
     def _cell(self, cell: Any, name: str) -> Cell:
         try:
             r, c = (int(v) for v in cell)

@@ -157,61 +157,34 @@ def plot_transitions(ax: Any, env: WalkingRobotEnv, action: int = FORWARD) -> li
     pos = {y: (2.0 * y, 0.0) for y in range(W)} | {W: (W - 1.0, -2.6)}
     for s, (x, y) in pos.items():
         ax.add_patch(Circle((x, y), 0.42, fc="white", ec="k", lw=1.2))
-        ax.text(
-            x,
-            y,
-            "fallen" if s == W else str(s),
-            ha="center",
-            va="center",
-            fontsize=9 if s == W else 11,
-        )
-    arrows = []
-    for s in range(W):
-        for p, s2, r, _ in env.P[s][action]:
-            (x1, y1), (x2, y2) = pos[s], pos[s2]
-            label = f"{p:.1f}, {r:+.0f}"
-            if s2 == s:  # a loop above the cell
-                arrows.append(
-                    ax.annotate(
-                        "",
-                        xy=(x1 + 0.2, y1 + 0.4),
-                        xytext=(x1 - 0.2, y1 + 0.4),
-                        arrowprops={
-                            "arrowstyle": "->",
-                            "lw": 1.0,
-                            "connectionstyle": "arc3,rad=-2.2",
-                        },
-                    )
-                )
-                ax.text(x1, y1 + 1.05, label, ha="center", fontsize=8)
-                continue
-            bend = 0.35 if s2 != W else 0.0
-            arrows.append(
-                ax.annotate(
-                    "",
-                    xy=(x2, y2),
-                    xytext=(x1, y1),
-                    arrowprops={
-                        "arrowstyle": "->",
-                        "lw": 1.0,
-                        "shrinkA": 12,
-                        "shrinkB": 12,
-                        "connectionstyle": f"arc3,rad={bend}",
-                    },
-                )
-            )
-            mx, my = (x1 + x2) / 2, (y1 + y2) / 2
-            off = -0.55 if s2 > s else 0.35
-            ax.text(
-                mx,
-                my + (off if s2 != W else 0.0),
-                label,
-                ha="center",
-                fontsize=8,
-                color="0.2",
-            )
+        name, size = ("fallen", 9) if s == W else (str(s), 11)
+        ax.text(x, y, name, ha="center", va="center", fontsize=size)
+    arrows = [
+        _transition_arrow(ax, pos[s], pos[s2], f"{p:.1f}, {r:+.0f}", s, s2, W)
+        for s in range(W)
+        for p, s2, r, _ in env.P[s][action]
+    ]
     ax.set_xlim(-1.0, 2.0 * W - 1.0)
     ax.set_ylim(-3.3, 1.6)
     ax.set_aspect("equal")
     ax.axis("off")
     return arrows
+
+
+def _transition_arrow(ax, start, end, label, s, s2, fallen):
+    """One labelled arrow of :func:`plot_transitions` (a loop when ``s2 == s``)."""
+    (x1, y1), (x2, y2) = start, end
+    style = {"arrowstyle": "->", "lw": 1.0}
+    if s2 == s:  # a loop above the cell
+        style["connectionstyle"] = "arc3,rad=-2.2"
+        ax.text(x1, y1 + 1.05, label, ha="center", fontsize=8)
+        return ax.annotate(
+            "", xy=(x1 + 0.2, y1 + 0.4), xytext=(x1 - 0.2, y1 + 0.4), arrowprops=style
+        )
+    bend = 0.0 if s2 == fallen else 0.35
+    style |= {"shrinkA": 12, "shrinkB": 12, "connectionstyle": f"arc3,rad={bend}"}
+    off = 0.0 if s2 == fallen else (-0.55 if s2 > s else 0.35)
+    ax.text(
+        (x1 + x2) / 2, (y1 + y2) / 2 + off, label, ha="center", fontsize=8, color="0.2"
+    )
+    return ax.annotate("", xy=(x2, y2), xytext=(x1, y1), arrowprops=style)

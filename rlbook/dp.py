@@ -4,6 +4,14 @@ Every function here is vectorized numpy: one Bellman backup of all states is a s
 tensor contraction ``R + gamma * P @ V``. Terminal states (``mdp.terminal``) have value
 0 and are never backed up.
 
+There is one backup primitive, :class:`BellmanModel` (built once per model, with the
+discount, the array layout and the terminal states folded in), and one sweep loop,
+:func:`optimality_sweeps`. :func:`q_from_v`, the Bellman operators and
+:func:`value_iteration` use them, and so does the model-based learner of chapter 7
+(``BellmanModel.from_arrays(P, R, gamma, p_layout="ss'a")`` for the CS229 handout's
+``transition_probs[s, s', a]`` and state rewards ``R(s)``). The Markov chain of a
+policy, ``(P_pi, r_pi)``, comes from :meth:`rlbook.mdp.TabularMDP.policy_model`.
+
 Readers who meet QuantEcon's ``DiscreteDP``: its ``R`` is our ``R``, its ``Q`` is our
 ``P``, its ``beta`` is our ``gamma`` and its ``sigma`` is our ``policy``.
 """

@@ -10,17 +10,22 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from rlbook.dp import (
+    BellmanModel,
+    _greedy,
+    _paths_to_terminal,
     bellman_expectation,
     bellman_optimality,
+    expected_return_within,
     greedy_policy,
     iterative_policy_evaluation,
     optimal_actions,
+    optimality_sweeps,
     policy_evaluation,
     policy_iteration,
     q_from_v,
     value_iteration,
 )
-from rlbook.envs.gridworld import example_3_5, example_4_1
+from rlbook.envs.gridworld import GridWorldEnv, example_3_5, example_4_1
 from rlbook.mdp import TabularMDP, uniform_random_policy
 
 BOOK = pd.read_csv(
@@ -295,11 +300,11 @@ def test_gamma_one_improper_policy_is_an_error_not_a_hang():
 @pytest.mark.parametrize(
     "call, match",
     [
-        (lambda m: value_iteration(m, tol=0), "tol must be a positive number"),
-        (lambda m: value_iteration(m, tol=-1.0), "tol must be a positive number"),
+        (lambda m: value_iteration(m, tol=0), "tol must be"),
+        (lambda m: value_iteration(m, tol=-1.0), "tol must be"),
         (
             lambda m: value_iteration(m, max_iter=0),
-            "max_iter must be a positive integer",
+            "max_iter must be an integer >= 1",
         ),
         (
             lambda m: value_iteration(m, V0=np.zeros(4)),
@@ -310,19 +315,215 @@ def test_gamma_one_improper_policy_is_an_error_not_a_hang():
         (lambda m: policy_evaluation(m, [0, 1]), r"policy must have shape"),
         (
             lambda m: policy_iteration(m, max_iter=0),
-            "max_iter must be a positive integer",
+            "max_iter must be an integer >= 1",
         ),
         (
             lambda m: iterative_policy_evaluation(m, [0] * 5, max_iter=1.5),
             "max_iter must be",
         ),
         (lambda m: value_iteration("not an mdp"), "mdp must be a TabularMDP"),
-        (lambda m: value_iteration(m, tol="a"), "tol must be a positive number"),
-        (lambda m: value_iteration(m, tol=None), "tol must be a positive number"),
-        (lambda m: value_iteration(m, tol=np.inf), "tol must be a positive number"),
-        (lambda m: policy_iteration(m, atol=-1.0), "atol must be a number >= 0"),
+        (lambda m: value_iteration(m, tol="a"), "tol must be"),
+        (lambda m: value_iteration(m, tol=None), "tol must be"),
+        (lambda m: value_iteration(m, tol=np.inf), "tol must be"),
+        (lambda m: policy_iteration(m, atol=-1.0), "atol must be >= 0"),
     ],
 )
 def test_bad_input_messages(call, match):
     with pytest.raises(ValueError, match=match):
         call(random_mdp(0))
+
+
+# ------------------------------------------------------------ the one backup
+def test_bellman_model_q_matches_the_definition():
+    mdp = random_mdp(3, S=6, A=3)
+    mdp = TabularMDP(mdp.P, mdp.R, 0.8, terminal=[False] * 5 + [True])
+    V = np.random.default_rng(0).normal(size=6)
+    want = mdp.R + 0.8 * np.einsum("sat,t->sa", mdp.P, V)
+    want[5] = 0.0
+    model = BellmanModel.from_mdp(mdp)
+    np.testing.assert_allclose(model.q(V), want, atol=1e-12)
+    new, Q = model.optimality_backup(V)
+    np.testing.assert_allclose(Q, want, atol=1e-12)
+    np.testing.assert_allclose(new, want.max(axis=1), atol=1e-12)
+    np.testing.assert_allclose(q_from_v(mdp, V), want, atol=1e-12)
+
+
+def test_bellman_model_cs229_layout_and_state_rewards():
+    """transition_probs[s, s', a] with R(s): the chapter 7 learner's model."""
+    rng = np.random.default_rng(1)
+    S, A, gamma = 7, 2, 0.95
+    P = rng.random((S, A, S))
+    P /= P.sum(axis=2, keepdims=True)
+    R_state = rng.normal(size=S)
+    P_ssa = np.ascontiguousarray(P.transpose(0, 2, 1))
+    model = BellmanModel.from_arrays(P_ssa, R_state, gamma, p_layout="ss'a")
+    same = BellmanModel.from_arrays(P, np.repeat(R_state[:, None], A, 1), gamma)
+    V = rng.normal(size=S)
+    np.testing.assert_allclose(model.q(V), same.q(V), atol=1e-12)
+    # the handout's update: V(s) = R(s) + gamma * max_a sum_s' P(s, s', a) V(s')
+    want = R_state + gamma * np.max(np.einsum("sta,t->sa", P_ssa, V), axis=1)
+    np.testing.assert_allclose(model.optimality_backup(V)[0], want, atol=1e-12)
+    V1, sweeps, ok, deltas, _ = optimality_sweeps(model, V, 1e-10, 10_000)
+    assert ok and sweeps == deltas.size and deltas[-1] < 1e-10
+    np.testing.assert_allclose(model.optimality_backup(V1)[0], V1, atol=1e-9)
+    assert P_ssa.flags.writeable  # the caller's arrays are not touched
+
+
+def test_optimality_sweeps_is_value_iteration():
+    mdp = random_mdp(5)
+    res = value_iteration(mdp, tol=1e-9, record=True)
+    V, sweeps, ok, deltas, hist = optimality_sweeps(
+        BellmanModel.from_mdp(mdp), np.zeros(5), 1e-9, 100_000, record=True
+    )
+    assert (sweeps, ok) == (res.iterations, res.converged)
+    np.testing.assert_array_equal(V, res.V)
+    np.testing.assert_array_equal(deltas, res.deltas)
+    np.testing.assert_array_equal(hist, res.history)
+
+
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda: BellmanModel.from_arrays(np.ones((2, 2)), [0, 0], 0.9), "P must be"),
+        (
+            lambda: BellmanModel.from_arrays(np.ones((2, 1, 3)), [0, 0], 0.9),
+            "P must hold",
+        ),
+        (
+            lambda: BellmanModel.from_arrays(np.ones((2, 1, 2)), [0, 0, 0], 0.9),
+            "R must have shape",
+        ),
+        (lambda: BellmanModel.from_arrays(np.ones((2, 1, 2)), [0, 0], 1.5), "gamma"),
+        (
+            lambda: BellmanModel.from_arrays(
+                np.ones((2, 1, 2)), [0, 0], 0.5, p_layout="as's"
+            ),
+            "p_layout",
+        ),
+        (
+            lambda: optimality_sweeps(
+                BellmanModel.from_arrays(np.ones((2, 1, 2)), [0, 0], 0.5), [0], 1, 1
+            ),
+            "V0 must have shape",
+        ),
+        (lambda: optimality_sweeps("model", [0], 1, 1), "model must be a BellmanModel"),
+    ],
+)
+def test_bellman_model_bad_input(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
+
+
+# ----------------------------------------- gamma = 1 tie-break, unreachable ends
+def _greedy_old_rule(mdp, Q, atol=1e-9):
+    """The former tie-break: a backward search re-summing P over the settled set."""
+    best = np.argmax(Q, axis=1)
+    tied = optimal_actions(Q, atol=atol)
+    settled = mdp.terminal_mask.copy()
+    policy = best.copy()
+    while True:
+        reach = (mdp.P[:, :, settled].sum(axis=2) > 0) & tied & ~settled[:, None]
+        new = reach.any(axis=1)
+        if not new.any():
+            return policy
+        policy[new] = np.argmax(reach[new], axis=1)
+        settled |= new
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_breadth_first_tie_break_agrees_with_the_old_rule(seed):
+    rng = np.random.default_rng(seed)
+    rows, cols = rng.integers(2, 7, size=2)
+    cells = [(r, c) for r in range(rows) for c in range(cols)]
+    picks = rng.permutation(len(cells))
+    terminals = [cells[i] for i in picks[:2]]
+    walls = [cells[i] for i in picks[2 : 2 + min(rng.integers(0, 4), len(cells) - 3)]]
+    env = GridWorldEnv(rows, cols, terminals=terminals, walls=walls, step_reward=-1.0)
+    mdp = env.to_mdp(1.0)
+    V = np.round(rng.normal(size=mdp.n_states))
+    for Q in (
+        q_from_v(mdp, V),
+        np.round(rng.normal(size=(mdp.n_states, 4))),  # many random ties
+        np.zeros((mdp.n_states, 4)),
+    ):
+        np.testing.assert_array_equal(_greedy(mdp, Q), _greedy_old_rule(mdp, Q))
+
+
+def test_tie_break_is_one_pass_per_layer_on_a_100_by_50_grid():
+    """The search runs over the positive-probability edges only: a 100 x 50 grid
+    (5000 states, 200 layers) is settled in one breadth-first pass (the former
+    rule re-summed the dense P over every settled state for every layer)."""
+    env = GridWorldEnv(100, 50, terminals=[(0, 0)], step_reward=-1.0)
+    s, a, t = (
+        np.array(x)
+        for x in zip(
+            *(
+                (s, a, nxt)
+                for s in env.P
+                for a in env.P[s]
+                for _, nxt, _, _ in env.P[s][a]
+            ),
+            strict=True,
+        )
+    )
+    terminal = env.terminal_mask
+    settled, action = _paths_to_terminal((s, a, t), terminal)
+    assert settled.all() and (action[~terminal] >= 0).all()
+    row, col = np.divmod(np.arange(env.n_states), env.cols)
+    # every chosen move is a shortest-path step towards (0, 0): up or left,
+    # whichever comes first in the action order (UP = 0 < LEFT = 3)
+    want = np.where(row > 0, 0, 3)
+    np.testing.assert_array_equal(action[~terminal], want[~terminal])
+
+
+def test_greedy_policy_on_a_long_corridor_ends_its_episodes():
+    env = GridWorldEnv(1, 600, terminals=[(0, 0)], step_reward=0.0)
+    mdp = env.to_mdp(1.0)
+    policy = greedy_policy(mdp, np.zeros(mdp.n_states))  # every action tied
+    assert (policy[1:] == 3).all()  # LEFT, towards the end
+
+
+def test_value_iteration_gamma_one_with_an_unreachable_terminal_is_an_error():
+    # state 0 loops on itself under both actions; state 1 is terminal
+    P = [[[1.0, 0.0], [1.0, 0.0]], [[0.0, 1.0], [0.0, 1.0]]]
+    mdp = TabularMDP(P, [[-1.0, -1.0], [0.0, 0.0]], 1.0, terminal=[False, True])
+    with pytest.raises(ValueError, match=r"from states \[0\] no action sequence"):
+        value_iteration(mdp)
+    assert value_iteration(mdp.with_gamma(0.9)).converged
+
+
+# ------------------------------------------------------ finite-horizon evaluation
+def test_expected_return_within_matches_policy_evaluation_for_long_horizon():
+    import gymnasium as gym
+
+    mdp = TabularMDP.from_gymnasium(gym.make("FrozenLake-v1"), gamma=1.0)
+    policy = value_iteration(mdp.with_gamma(0.99)).policy
+    v = policy_evaluation(mdp, policy)[0]
+    assert expected_return_within(mdp, policy, 0, 5000) == pytest.approx(v, abs=1e-9)
+    # the 100-step time limit costs success probability
+    assert expected_return_within(mdp, policy, 0, 100) < v - 0.05
+
+
+def test_expected_return_within_by_hand():
+    mdp = TabularMDP(
+        [[[0.5, 0.5]], [[0.0, 1.0]]], [[0.5], [0.0]], 1.0, terminal=[False, True]
+    )
+    assert expected_return_within(mdp, [0, 0], 0, 1) == pytest.approx(0.5)
+    assert expected_return_within(mdp, [0, 0], [0.5, 0.5], 2) == pytest.approx(0.375)
+
+
+@pytest.mark.parametrize(
+    "policy, start, horizon, match",
+    [
+        ([0, 0], 0, 0, r"horizon must be an integer >= 1"),
+        ([0, 0], 5, 3, r"start = 5 is out of range"),
+        ([0, 0], [0.2, 0.2], 3, r"start must be a state or a distribution"),
+        ([0, 3], 0, 3, r"policy\[1\] = 3 is not an action"),
+    ],
+)
+def test_expected_return_within_errors(policy, start, horizon, match):
+    mdp = TabularMDP(
+        [[[0.5, 0.5]], [[0.0, 1.0]]], [[0.5], [0.0]], 1.0, terminal=[False, True]
+    )
+    with pytest.raises(ValueError, match=match):
+        expected_return_within(mdp, policy, start, horizon)

@@ -121,3 +121,16 @@ def test_parallel_map_keeps_order():
 
 def _absolute(x):
     return abs(x)
+
+
+def test_written_files_are_readable_by_everyone(tmp_path):
+    import os
+    import stat
+
+    path = tmp_path / "out.csv"
+    old = os.umask(0o022)
+    try:
+        write_csv_atomic(pd.DataFrame({"a": [1]}), path)
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o644

@@ -135,6 +135,9 @@ def write_csv_atomic(frame: pd.DataFrame, path: str | Path) -> None:
             frame.to_csv(f, index=False, lineterminator="\n")
             f.flush()
             os.fsync(f.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a CSV is for everyone
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -38,10 +38,17 @@ import math
 from collections.abc import Callable
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
-import pandas as pd
 
-from rlbook._validate import check_bool, check_index, check_int, check_seed, check_unit
+from rlbook._validate import (
+    check_bool,
+    check_choice,
+    check_index,
+    check_int,
+    check_seed,
+    check_unit,
+)
 from rlbook.exploration import (
     ConstantSchedule,
     ExponentialSchedule,
@@ -56,15 +63,20 @@ from rlbook.rollout import PolicyAgent, TrainingRun, make_history
 
 __all__ = [
     "ConstantSchedule",
+    "DoubleQLearningAgent",
     "ExpectedSarsaAgent",
     "ExponentialSchedule",
+    "FastToyTextEnv",
     "LinearSchedule",
+    "RANDOM_WALK_VALUES",
     "PolicyAgent",
     "QLearningAgent",
     "SarsaAgent",
     "epsilon_greedy",
     "epsilon_greedy_probs",
     "expected_return_within",
+    "maximization_bias",
+    "random_walk_prediction",
     "train",
 ]
 
@@ -338,6 +350,151 @@ class ExpectedSarsaAgent(_TabularAgent):
         return self._apply(s, a, r + self._gamma * expected)
 
 
+class DoubleQLearningAgent(_TabularAgent):
+    """Tabular Double Q-learning (van Hasselt, 2010; Sutton & Barto §6.7).
+
+    Two tables ``q1`` and ``q2`` learn from the same transitions. Each update
+    flips a fair coin and changes one of them, the other one valuing the action
+    the first one finds best:
+
+    .. math:: Q_1(s, a) \\leftarrow Q_1(s, a) + \\alpha \\bigl[ r + \\gamma (1 - d)
+              Q_2\\bigl(s', \\arg\\max_{a'} Q_1(s', a')\\bigr) - Q_1(s, a) \\bigr]
+
+    (and the same with 1 and 2 swapped). Choosing the action with one table and
+    valuing it with an independent one removes the *maximization bias* of
+    ``max_a' Q(s', a')``, which is an overestimate whenever the estimates are
+    noisy. The agent acts ε-greedily on ``q_table``, kept equal to
+    ``(q1 + q2) / 2`` (the argmax ties to the lowest index, as in
+    :meth:`greedy_action`). Parameters as :class:`QLearningAgent`; to start from
+    other values than 0, set ``q1`` and ``q2`` (and ``q_table`` to their mean).
+
+    Examples
+    --------
+    The coin of seed 0 picks ``q1``: it moves towards
+    ``r + Q2(1, argmax Q1(1, .)) = 1 + 0 = 1``; ``q2`` is unchanged.
+
+    >>> agent = DoubleQLearningAgent(2, 2, alpha=0.5, gamma=1.0, seed=0)
+    >>> agent.update(0, 1, 1.0, 1)
+    1.0
+    >>> agent.q2[0].tolist(), agent.q1[0].tolist(), agent.q_table[0].tolist()
+    ([0.0, 0.0], [0.0, 0.5], [0.0, 0.25])
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.q1 = np.zeros_like(self.q_table)
+        self.q2 = np.zeros_like(self.q_table)
+
+    def update(
+        self,
+        state: int,
+        action: int,
+        reward: float,
+        next_state: int,
+        done: bool = False,
+    ) -> float:
+        """Apply the Double Q-learning update to one of the two tables (a coin
+        flip from the agent's generator); returns that table's TD error."""
+        s, a, r, s2 = self._check_transition(state, action, reward, next_state)
+        return self._learn(s, a, r, s2, check_bool(done, "done"))
+
+    def _learn(self, s: int, a: int, r: float, s2: int, done: bool) -> float:
+        learner, critic = (self.q1, self.q2)
+        if self._uniform() < 0.5:
+            learner, critic = critic, learner
+        target = r
+        if not done:
+            row = learner[s2].tolist()
+            target = r + self._gamma * float(critic[s2, row.index(max(row))])
+        delta = target - learner[s, a]
+        learner[s, a] += self._alpha * delta
+        self.q_table[s, a] = 0.5 * (self.q1[s, a] + self.q2[s, a])
+        return float(delta)
+
+
+# ------------------------------------------------- a faster toy-text env
+class FastToyTextEnv(gym.Env):
+    """A toy-text Gymnasium environment (CliffWalking, FrozenLake, Taxi ...) that
+    steps about five times faster and gives the same trajectories.
+
+    ``gym.make`` wraps an environment in checkers and a time limit, and the
+    toy-text ``step`` samples its next state through numpy (``cumsum``, ``argmax``
+    on a list of one to three probabilities): together most of the time of a
+    tabular learner. This class reads the environment's model ``P[s][a]`` once and
+    samples it in plain Python, drawing exactly the random numbers the original
+    draws (one ``np_random.random()`` per reset and per step) from a generator
+    seeded the same way, so for one seed and one sequence of actions it visits the
+    same states, earns the same rewards and stops at the same time (the
+    registered time limit, 100 steps on FrozenLake, is applied as a truncation).
+    The ``info`` dict is empty.
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        A toy-text environment (anything whose ``unwrapped`` has ``P`` and
+        ``initial_state_distrib``).
+
+    Examples
+    --------
+    >>> lake = gym.make("FrozenLake-v1")
+    >>> fast = FastToyTextEnv(lake)
+    >>> lake.reset(seed=3)[0] == fast.reset(seed=3)[0]
+    True
+    >>> [lake.step(1)[:4] == fast.step(1)[:4] for _ in range(5)]
+    [True, True, True, True, True]
+    """
+
+    def __init__(self, env: Any) -> None:
+        base = getattr(env, "unwrapped", env)
+        if not hasattr(base, "P") or not hasattr(base, "initial_state_distrib"):
+            raise ValueError(
+                "env must be a toy-text environment with a model P[s][a] and an "
+                f"initial_state_distrib, got {type(base).__name__}"
+            )
+        self.observation_space = base.observation_space
+        self.action_space = base.action_space
+        n_s, n_a = int(base.observation_space.n), int(base.action_space.n)
+        self._cum = [
+            [np.cumsum([t[0] for t in base.P[s][a]]).tolist() for a in range(n_a)]
+            for s in range(n_s)
+        ]
+        self._out = [
+            [[(int(t[1]), t[2], bool(t[3])) for t in base.P[s][a]] for a in range(n_a)]
+            for s in range(n_s)
+        ]
+        self._start = np.cumsum(base.initial_state_distrib).tolist()
+        spec = getattr(env, "spec", None)
+        limit = getattr(spec, "max_episode_steps", None)
+        self.max_episode_steps = None if limit is None else int(limit)
+        self.s, self._t = 0, 0
+
+    @staticmethod
+    def _pick(cum: list[float], u: float) -> int:
+        for i, c in enumerate(cum):  # np.argmax(cum > u), 0 when none is
+            if c > u:
+                return i
+        return 0
+
+    def reset(
+        self, *, seed: int | None = None, options: dict | None = None
+    ) -> tuple[int, dict]:
+        """Start an episode (``seed`` reseeds the generator, as in Gymnasium)."""
+        super().reset(seed=seed)
+        self.s = self._pick(self._start, self.np_random.random())
+        self._t = 0
+        return self.s, {}
+
+    def step(self, action: int) -> tuple[int, float, bool, bool, dict]:
+        """One transition: ``(next_state, reward, terminated, truncated, {})``."""
+        cum = self._cum[self.s][action]
+        u = self.np_random.random()
+        s2, r, terminated = self._out[self.s][action][self._pick(cum, u)]
+        self.s = s2
+        self._t += 1
+        limit = self.max_episode_steps
+        return s2, r, terminated, limit is not None and self._t >= limit, {}
+
+
 # -------------------------------------------------------------- training
 def _discrete_size(space: Any, name: str) -> int:
     n = getattr(space, "n", None)
@@ -349,6 +506,27 @@ def _discrete_size(space: Any, name: str) -> int:
     return int(n)
 
 
+def _make_agent(env: Any, agent: Any, seed: int) -> _TabularAgent:
+    """The agent to train: ``agent`` itself or ``agent(seed)``, checked against the
+    environment's spaces."""
+    if not isinstance(agent, _TabularAgent) and callable(agent):
+        agent = agent(seed)
+    if not isinstance(agent, _TabularAgent):
+        raise ValueError(
+            "agent must be a QLearningAgent, SarsaAgent, ExpectedSarsaAgent or "
+            f"DoubleQLearningAgent (or a factory seed -> agent), "
+            f"got {type(agent).__name__}"
+        )
+    n_states = _discrete_size(env.observation_space, "observation_space")
+    n_actions = _discrete_size(env.action_space, "action_space")
+    if (n_states, n_actions) != (agent.n_states, agent.n_actions):
+        raise ValueError(
+            f"env has {n_states} states and {n_actions} actions but the agent's "
+            f"table is {agent.n_states} x {agent.n_actions}"
+        )
+    return agent
+
+
 def train(
     env: Any,
     agent: _TabularAgent | Callable[[int], _TabularAgent],
@@ -357,39 +535,32 @@ def train(
     *,
     epsilon: Callable[[int], float] | None = None,
     max_steps: int | None = None,
-) -> pd.DataFrame:
+) -> TrainingRun:
     """Run ``episodes`` learning episodes of a tabular agent in a Gymnasium env.
 
-    The loop (one step of it, for Q-learning and Expected SARSA)::
+    The loop, written out below for every agent: choose ``a`` in ``s``
+    (ε-greedy), step, learn from ``(s, a, r, s2)`` with ``done = terminated`` (a
+    truncation still bootstraps), move on. SARSA chooses ``a2`` in ``s2`` *before*
+    its update, bootstraps on ``Q(s2, a2)`` and then takes ``a2``; the others learn
+    first and then choose. The TD targets are in the agents' ``_learn``.
 
-        a = agent.choose_action(s)                        # ε-greedy
-        s2, r, terminated, truncated, _ = env.step(a)
-        agent.update(s, a, r, s2, done=terminated)         # truncation bootstraps
-        s = s2
-
-    SARSA chooses ``a2`` in ``s2`` first, updates with it and then takes it.
-
-    Two departures from :mod:`rlbook.rollout`, the episode loop every other
-    chapter shares, both deliberate:
-
-    * ``train`` has its own loop, with the agent's unchecked ``_act``/``_learn``
-      and no per-step argument checks, so that it runs at well over half the speed
-      of a bare ``env.step`` loop (``benchmarks/bench_tabular.py``); the
-      environment's spaces are checked once, before the first episode.
-    * Its step cap defaults to *none* (``max_steps=None``): an episode runs until
-      the environment terminates or truncates it, whereas
-      :func:`rlbook.rollout.run_episode` stops at the env's
-      ``spec.max_episode_steps`` or 10 000 steps. A learner must not have its
-      episodes cut silently; a greedy evaluation must always return.
+    ``train`` calls the agent's unchecked ``_act``/``_learn`` (no per-step argument
+    checks), so it runs at well over half the speed of a bare ``env.step`` loop
+    (``benchmarks/bench_tabular.py``); the spaces are checked once, before the
+    first episode. Its step cap defaults to *none*: an episode runs until the
+    environment terminates or truncates it (a learner must not have its episodes
+    cut silently), whereas :func:`rlbook.rollout.run_episode` stops a greedy
+    evaluation at 10 000 steps.
 
     Parameters
     ----------
     env : gymnasium.Env
-        Discrete observation and action spaces of the agent's sizes.
-    agent : QLearningAgent, SarsaAgent or ExpectedSarsaAgent, or a factory
-        The agent, trained in place; or ``agent(seed) -> agent``, called with
-        ``seed`` to make a fresh one (what :func:`rlbook.rollout.train_seeds`
-        needs: ``train_seeds(train, make_env, seeds, agent=factory, episodes=...)``).
+        Discrete observation and action spaces of the agent's sizes. For speed,
+        pass ``env.unwrapped`` or :class:`FastToyTextEnv` (same trajectories).
+    agent : a tabular agent, or a factory ``seed -> agent``
+        The agent, trained in place; or ``agent(seed)`` is called to make a fresh
+        one (what :func:`rlbook.rollout.train_seeds` needs:
+        ``train_seeds(train, make_env, seeds, agent=factory, episodes=...)``).
     episodes : int
         Number of episodes.
     seed : int
@@ -402,8 +573,7 @@ def train(
     max_steps : int, optional
         Cut an episode after this many steps (it is then *truncated*: the last
         update still bootstraps). Default None: no cap beyond the environment's
-        own time limit. Needed for environments with no time limit when an early
-        policy may never finish; CliffWalking always finishes under ε > 0.
+        own time limit.
 
     Returns
     -------
@@ -417,8 +587,8 @@ def train(
     ------
     ValueError
         ``episodes``, ``max_steps`` not positive integers, ``seed`` not an int >= 0,
-        ``agent`` not one of the three tabular agents, or env spaces that are not
-        ``Discrete`` from 0 or do not match the agent's table.
+        ``agent`` not a tabular agent, or env spaces that are not ``Discrete``
+        from 0 or do not match the agent's table.
 
     Examples
     --------
@@ -433,50 +603,191 @@ def train(
     """
     episodes = check_int(episodes, "episodes", low=1)
     seed = check_seed(seed)
-    if not isinstance(agent, _TabularAgent) and callable(agent):
-        agent = agent(seed)
-    if not isinstance(agent, _TabularAgent):
-        raise ValueError(
-            f"agent must be a QLearningAgent, SarsaAgent or ExpectedSarsaAgent, "
-            f"got {type(agent).__name__}"
-        )
-    n_states = _discrete_size(env.observation_space, "observation_space")
-    n_actions = _discrete_size(env.action_space, "action_space")
-    if (n_states, n_actions) != (agent.n_states, agent.n_actions):
-        raise ValueError(
-            f"env has {n_states} states and {n_actions} actions but the agent's "
-            f"table is {agent.n_states} x {agent.n_actions}"
-        )
+    agent = _make_agent(env, agent, seed)
     limit = math.inf if max_steps is None else check_int(max_steps, "max_steps", low=1)
     step, act, learn = env.step, agent._act, agent._learn
     sarsa = agent.needs_next_action
-    rows_ret, rows_len, rows_eps, rows_term = [], [], [], []
+    returns, lengths, ends, eps_used = [], [], [], []
     for episode in range(episodes):
         if epsilon is not None:
             agent.epsilon = epsilon(episode)
         s, _ = env.reset(seed=seed) if episode == 0 else env.reset()
-        total, t, terminated = 0.0, 0, False
         a = act(s)
+        total, t = 0.0, 0
         while True:
             s2, r, terminated, truncated, _ = step(a)
             t += 1
             total += r
             stop = terminated or truncated or t >= limit
-            if sarsa:
+            if sarsa:  # choose a2 first, bootstrap on Q(s2, a2), then take a2
                 a2 = 0 if terminated else act(s2)
                 learn(s, a, r, s2, a2, terminated)
-            else:
+            else:  # learn, then choose
                 learn(s, a, r, s2, terminated)
-                a2 = act(s2) if not stop else 0
+                a2 = 0 if stop else act(s2)
             if stop:
                 break
             s, a = s2, a2
-        rows_ret.append(float(total))
-        rows_len.append(t)
-        rows_eps.append(agent.epsilon)
-        rows_term.append(bool(terminated))
-    history = make_history(rows_ret, rows_len, rows_term, epsilon=rows_eps)
+        returns.append(float(total))
+        lengths.append(t)
+        ends.append(bool(terminated))
+        eps_used.append(agent.epsilon)
+    history = make_history(returns, lengths, ends, epsilon=eps_used)
     return TrainingRun(agent, history)
+
+
+# ------------------------------------------- small tasks, runs as one batch
+#: true values of the five states A..E of the random walk (Sutton & Barto, Example 6.2)
+RANDOM_WALK_VALUES = np.arange(1, 6) / 6
+
+
+def random_walk_prediction(
+    method: str, alpha: float, episodes: int, runs: int, seed: int = 0
+) -> np.ndarray:
+    """Estimate the random walk's state values with TD(0) or constant-α Monte Carlo,
+    ``runs`` independent runs at once (Sutton & Barto, Example 6.2).
+
+    Five states A..E (0..4) in a row; every episode starts in C, steps left or
+    right with probability 1/2, and ends off the left end (reward 0) or off the
+    right end (reward +1). Undiscounted, so :math:`v_\\pi(s) = (s + 1) / 6`
+    (:data:`RANDOM_WALK_VALUES`). Estimates start at 0.5.
+
+    * ``"td"``: after every step,
+      :math:`V(s) \\leftarrow V(s) + \\alpha [r + V(s') - V(s)]`
+      (``V`` of a terminal state is 0);
+    * ``"mc"``: after the episode, every visit moves towards the return
+      :math:`G` (the final reward): :math:`V(s) \\leftarrow V(s) + \\alpha [G - V(s)]`.
+
+    Parameters
+    ----------
+    method : "td" or "mc"
+    alpha : float in (0, 1]
+    episodes, runs : int >= 1
+    seed : int >= 0
+        Seed of the one generator that draws every run's steps.
+
+    Returns
+    -------
+    ndarray, shape (runs, episodes + 1, 5)
+        ``V[run, k]`` is the estimate after ``k`` episodes (``k = 0``: all 0.5).
+
+    Examples
+    --------
+    >>> V = random_walk_prediction("td", 0.1, episodes=100, runs=50, seed=0)
+    >>> rms = np.sqrt(((V - RANDOM_WALK_VALUES) ** 2).mean(axis=2)).mean(axis=0)
+    >>> bool(rms[0] > 0.23 and rms[-1] < 0.12)
+    True
+    """
+    check_choice(method, "method", ("td", "mc"))
+    alpha = check_unit(alpha, "alpha", open_low=True)
+    episodes = check_int(episodes, "episodes", low=1)
+    runs = check_int(runs, "runs", low=1)
+    rng = np.random.default_rng(check_seed(seed))
+    V = np.full((runs, 5), 0.5)
+    out = np.empty((runs, episodes + 1, 5))
+    out[:, 0] = V
+    for k in range(episodes):
+        s = np.full(runs, 2)
+        live = np.arange(runs)
+        visits = []  # (runs, states) of each step, for Monte Carlo
+        while live.size:
+            s2 = s[live] + 2 * rng.integers(0, 2, size=live.size) - 1
+            ended = (s2 < 0) | (s2 > 4)
+            if method == "td":
+                v_next = np.where(ended, 0.0, V[live, np.clip(s2, 0, 4)])
+                target = (s2 > 4) + v_next
+                V[live, s[live]] += alpha * (target - V[live, s[live]])
+            else:
+                visits.append((live, s[live]))
+            s[live] = s2
+            live = live[~ended]
+        if method == "mc":
+            G = (s > 4).astype(float)  # the return is the final reward
+            for who, where in visits:
+                V[who, where] += alpha * (G[who] - V[who, where])
+        out[:, k + 1] = V
+    return out
+
+
+def _batch_epsilon_greedy(
+    Q: np.ndarray, epsilon: float, rng: np.random.Generator
+) -> np.ndarray:
+    """One ε-greedy action per row of ``Q`` (runs, A), ties broken at random: the
+    rule of :func:`epsilon_greedy`, for many independent runs at once."""
+    runs, n = Q.shape
+    best = Q == Q.max(axis=1, keepdims=True)
+    greedy = np.argmax(best * rng.random((runs, n)), axis=1)  # uniform among ties
+    explore = rng.random(runs) < epsilon
+    return np.where(explore, rng.integers(0, n, size=runs), greedy)
+
+
+def maximization_bias(
+    double: bool,
+    episodes: int = 300,
+    runs: int = 1000,
+    *,
+    n_b_actions: int = 10,
+    alpha: float = 0.1,
+    epsilon: float = 0.1,
+    seed: int = 0,
+) -> np.ndarray:
+    """Sutton & Barto's Example 6.7 (Figure 6.5): how often Q-learning and Double
+    Q-learning go LEFT from A, ``runs`` independent runs at once.
+
+    From A, RIGHT ends the episode (reward 0) and LEFT leads to B (reward 0); from
+    B each of ``n_b_actions`` actions ends it with a reward drawn from
+    N(-0.1, 1). LEFT is worth -0.1, RIGHT 0: an optimal agent goes RIGHT, but
+    ``max_b Q(B, b)`` over noisy estimates is positive early on, so Q-learning
+    prefers LEFT for a while. γ = 1, ε-greedy, tables start at 0.
+
+    Parameters
+    ----------
+    double : bool
+        Double Q-learning (:class:`DoubleQLearningAgent`'s update, acting on
+        ``Q1 + Q2``) instead of Q-learning.
+    episodes, runs, n_b_actions : int >= 1
+    alpha, epsilon : float
+    seed : int >= 0
+
+    Returns
+    -------
+    ndarray of bool, shape (runs, episodes)
+        Whether each run went LEFT from A in each episode.
+
+    Examples
+    --------
+    >>> q = maximization_bias(False, episodes=60, runs=500).mean(axis=0)
+    >>> dq = maximization_bias(True, episodes=60, runs=500).mean(axis=0)
+    >>> bool(q[10:30].mean() > 0.8 and dq[10:30].mean() < 0.5)
+    True
+    """
+    check_bool(double, "double")
+    episodes = check_int(episodes, "episodes", low=1)
+    runs = check_int(runs, "runs", low=1)
+    nb = check_int(n_b_actions, "n_b_actions", low=1)
+    alpha, epsilon = (
+        check_unit(alpha, "alpha", open_low=True),
+        check_unit(epsilon, "epsilon"),
+    )
+    rng = np.random.default_rng(check_seed(seed))
+    n_tables = 2 if double else 1
+    qa, qb = np.zeros((n_tables, runs, 2)), np.zeros((n_tables, runs, nb))
+    left = np.zeros((runs, episodes), dtype=bool)
+    rows = np.arange(runs)
+    for k in range(episodes):
+        a = _batch_epsilon_greedy(qa.sum(axis=0), epsilon, rng)  # 1 = LEFT
+        left[:, k] = a == 1
+        b = _batch_epsilon_greedy(qb.sum(axis=0), epsilon, rng)
+        r = rng.normal(-0.1, 1.0, size=runs)
+        i = (rng.random(runs) < 0.5).astype(int) if double else np.zeros(runs, int)
+        j = 1 - i if double else i  # the table that values the chosen action
+        best_b = np.argmax(qb[i, rows], axis=1)
+        boot = np.where(a == 1, qb[j, rows, best_b], 0.0)  # RIGHT: terminal
+        qa[i, rows, a] += alpha * (boot - qa[i, rows, a])
+        went = rows[a == 1]  # B's update, for the runs that went there
+        ib = i[went]
+        qb[ib, went, b[went]] += alpha * (r[went] - qb[ib, went, b[went]])
+    return left
 
 
 # ------------------------------------------------------ exact evaluation

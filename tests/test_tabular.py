@@ -13,10 +13,14 @@ from hypothesis import strategies as st
 
 from rlbook.dp import value_iteration
 from rlbook.mdp import TabularMDP
+from rlbook.rollout import TrainingRun, train_seeds
 from rlbook.tabular import (
+    RANDOM_WALK_VALUES,
     ConstantSchedule,
+    DoubleQLearningAgent,
     ExpectedSarsaAgent,
     ExponentialSchedule,
+    FastToyTextEnv,
     LinearSchedule,
     PolicyAgent,
     QLearningAgent,
@@ -24,8 +28,9 @@ from rlbook.tabular import (
     epsilon_greedy,
     epsilon_greedy_probs,
     expected_return_within,
+    maximization_bias,
+    random_walk_prediction,
     train,
-    train_runs,
 )
 
 AGENTS = [QLearningAgent, SarsaAgent, ExpectedSarsaAgent]
@@ -229,7 +234,9 @@ def test_schedules(schedule, episode, value):
 def test_train_applies_schedule():
     env = MDPEnv(chain_mdp())
     agent = QLearningAgent(5, 2, seed=0)
-    log = train(env, agent, 6, seed=0, epsilon=LinearSchedule(1.0, 0.5, steps=5))
+    log = train(
+        env, agent, 6, seed=0, epsilon=LinearSchedule(1.0, 0.5, steps=5)
+    ).history
     np.testing.assert_allclose(log["epsilon"], [1.0, 0.9, 0.8, 0.7, 0.6, 0.5])
     assert agent.epsilon == pytest.approx(0.5)
 
@@ -238,9 +245,19 @@ def test_train_applies_schedule():
 def test_train_log_columns_and_consistency():
     env = gym.make("CliffWalking-v1")
     agent = SarsaAgent(48, 4, alpha=0.5, gamma=1.0, epsilon=0.1, seed=0)
-    log = train(env, agent, 30, seed=0)
+    run = train(env, agent, 30, seed=0)
+    assert isinstance(run, TrainingRun) and run.agent is agent
+    log = run.history
     assert isinstance(log, pd.DataFrame)
-    assert list(log.columns) == ["episode", "return", "length", "epsilon", "terminated"]
+    assert list(log.columns) == [
+        "episode",
+        "step",
+        "return",
+        "length",
+        "terminated",
+        "epsilon",
+    ]
+    assert log["step"].tolist() == np.cumsum(log["length"]).tolist()
     assert log["episode"].tolist() == list(range(30))
     assert log["terminated"].all()
     # each step costs -1 or -100 on CliffWalking, so -100 * length <= return <= -length
@@ -254,7 +271,7 @@ def test_train_is_deterministic_for_a_seed(cls):
     def run(seed):
         env = gym.make("FrozenLake-v1")
         agent = cls(16, 4, alpha=0.2, gamma=0.95, epsilon=0.2, seed=seed)
-        return train(env, agent, 100, seed=seed), agent.q_table
+        return train(env, agent, 100, seed=seed).history, agent.q_table
 
     log1, q1 = run(3)
     log2, q2 = run(3)
@@ -289,10 +306,12 @@ def test_truncation_bootstraps(cls, how):
     truncation as termination would leave Q at 1."""
     agent = cls(1, 1, alpha=1.0, gamma=0.5, epsilon=0.0)
     if how == "max_steps":
-        log = train(OneStateEnv(terminated=False), agent, 3, seed=0, max_steps=1)
+        log = train(
+            OneStateEnv(terminated=False), agent, 3, seed=0, max_steps=1
+        ).history
     else:
         env = gym.wrappers.TimeLimit(OneStateEnv(terminated=False), max_episode_steps=1)
-        log = train(env, agent, 3, seed=0)
+        log = train(env, agent, 3, seed=0).history
     assert agent.q_table[0, 0] == pytest.approx(1.75)
     assert not log["terminated"].any()
     assert log["length"].tolist() == [1, 1, 1]
@@ -304,7 +323,7 @@ def test_train_does_not_bootstrap_after_termination(cls):
     every time, so Q = 1. Bootstrapping (as if done were False) would give
     1, 1.5, 1.75 after 3 episodes."""
     agent = cls(1, 1, alpha=1.0, gamma=0.5, epsilon=0.0)
-    log = train(OneStateEnv(terminated=True), agent, 3, seed=0)
+    log = train(OneStateEnv(terminated=True), agent, 3, seed=0).history
     assert agent.q_table[0, 0] == 1.0
     assert log["terminated"].all()
     assert log["length"].tolist() == [1, 1, 1]
@@ -339,7 +358,7 @@ def test_train_sarsa_takes_the_action_it_bootstrapped_on():
     the action of env.step t + 1 (with epsilon = 0.5 a fresh draw would differ)."""
     env = ActionRecorder(gym.make("CliffWalking-v1"))
     agent = RecordingSarsa(48, 4, alpha=0.5, gamma=1.0, epsilon=0.5, seed=0)
-    log = train(env, agent, 5, seed=0)
+    log = train(env, agent, 5, seed=0).history
     steps = int(log["length"].sum())
     assert len(env.actions) == len(agent.bootstrapped) == steps > 50
     ends = set(np.cumsum(log["length"]) - 1)  # index of each episode's last step
@@ -390,25 +409,31 @@ def test_cliff_q_learning_finds_the_13_step_path():
     assert steps == 13
 
 
-def test_train_runs_stacks_runs():
-    res = train_runs(
+def test_train_seeds_with_an_agent_factory():
+    res = train_seeds(
+        train,
         lambda: gym.make("CliffWalking-v1"),
-        lambda seed: QLearningAgent(48, 4, alpha=0.5, gamma=1.0, seed=seed),
-        runs=3,
+        [10, 11, 12],
+        agent=lambda seed: QLearningAgent(48, 4, alpha=0.5, gamma=1.0, seed=seed),
         episodes=4,
-        seed=10,
     )
-    df = res.log
-    assert df["run"].tolist() == [0] * 4 + [1] * 4 + [2] * 4
+    df = res.history
+    assert df["seed"].tolist() == [10] * 4 + [11] * 4 + [12] * 4
     assert df["episode"].tolist() == list(range(4)) * 3
     assert len(res.agents) == 3 and res.agents[0] is not res.agents[1]
     np.testing.assert_allclose(
         res.curve(), df.groupby("episode")["return"].mean().to_numpy()
     )
-    np.testing.assert_allclose(res.curve("length")[0], df["length"][::4].mean())
+    # run i is exactly train(env, factory(seed), seed=seed)
+    alone = train(
+        gym.make("CliffWalking-v1"),
+        QLearningAgent(48, 4, alpha=0.5, gamma=1.0, seed=11),
+        4,
+        seed=11,
+    )
+    pd.testing.assert_frame_equal(res.runs[1].history, alone.history)
 
 
-# ------------------------------------------------------- exact evaluation
 def test_expected_return_within_matches_policy_evaluation_for_long_horizon():
     from rlbook.dp import policy_evaluation
 
@@ -446,8 +471,8 @@ def test_policy_agent():
         ({"gamma": -0.1}, r"gamma must be in \[0, 1\]"),
         ({"epsilon": -0.1}, r"epsilon must be in \[0, 1\], got -0.1"),
         ({"epsilon": 2}, r"epsilon must be in \[0, 1\], got 2"),
-        ({"n_states": 0}, r"n_states must be a positive integer"),
-        ({"n_actions": 2.5}, r"n_actions must be a positive integer"),
+        ({"n_states": 0}, r"n_states must be an integer >= 1"),
+        ({"n_actions": 2.5}, r"n_actions must be an integer >= 1"),
     ],
 )
 @pytest.mark.parametrize("cls", AGENTS)
@@ -507,7 +532,7 @@ def test_update_errors(cls, args, match):
 def test_update_done_must_be_a_bool(cls, done):
     args = (0, 0, 1.0, 1) + ((0,) if cls is SarsaAgent else ())
     agent = cls(3, 2)
-    with pytest.raises(ValueError, match=r"done must be a bool .* got "):
+    with pytest.raises(ValueError, match=r"done must be a bool, got "):
         agent.update(*args, done=done)
     assert not agent.q_table.any()  # nothing was learned
 
@@ -543,12 +568,12 @@ def test_action_selection_state_errors(method):
     "q_row, epsilon, rng, match",
     [
         ([1.0, 2.0], 1.5, np.random.default_rng(0), r"epsilon must be in \[0, 1\]"),
-        ([[1.0, 2.0]], 0.1, np.random.default_rng(0), r"q_row must be a non-empty"),
+        ([[1.0, 2.0]], 0.1, np.random.default_rng(0), r"q_row must be a 1-D array"),
         ([], 0.1, np.random.default_rng(0), r"q_row must be a non-empty"),
         ([1.0, 2.0], 0.1, 0, r"rng must be a numpy Generator"),
         ([np.nan, 1.0], 0.0, np.random.default_rng(0), r"q_row must be finite"),
         ([1.0, np.inf], 0.5, np.random.default_rng(0), r"q_row\[1\] = inf"),
-        (["a", "b"], 0.1, np.random.default_rng(0), r"q_row must be a 1-D array"),
+        (["a", "b"], 0.1, np.random.default_rng(0), r"q_row must be an array of numbers"),
     ],
 )
 def test_epsilon_greedy_errors(q_row, epsilon, rng, match):
@@ -575,7 +600,7 @@ def test_epsilon_greedy_probs_errors(q_row, epsilon, match):
     [
         (lambda: ConstantSchedule(1.5), r"value must be in \[0, 1\]"),
         (lambda: LinearSchedule(1.0, -0.1, 10), r"end must be in \[0, 1\]"),
-        (lambda: LinearSchedule(1.0, 0.1, 0), r"steps must be a positive integer"),
+        (lambda: LinearSchedule(1.0, 0.1, 0), r"steps must be an integer >= 1"),
         (lambda: ExponentialSchedule(2.0, 0.1, 0.9), r"start must be in \[0, 1\]"),
         (lambda: ExponentialSchedule(1.0, 0.1, 0.0), r"decay must be in \(0, 1\]"),
     ],
@@ -611,7 +636,7 @@ def test_train_errors(env, agent, kwargs, match):
 @pytest.mark.parametrize(
     "policy, start, horizon, match",
     [
-        ([0, 0], 0, 0, r"horizon must be a positive integer"),
+        ([0, 0], 0, 0, r"horizon must be an integer >= 1"),
         ([0, 0], 5, 3, r"start = 5 is out of range"),
         ([0, 0], [0.2, 0.2], 3, r"start must be a state or a distribution"),
         ([0, 3], 0, 3, r"policy\[1\] = 3 is not an action"),
@@ -623,23 +648,6 @@ def test_expected_return_within_errors(policy, start, horizon, match):
     )
     with pytest.raises(ValueError, match=match):
         expected_return_within(mdp, policy, start, horizon)
-
-
-@pytest.mark.parametrize(
-    "kwargs, match",
-    [
-        ({"runs": 0}, r"runs must be a positive integer"),
-        ({"seed": -1}, r"seed must be an int >= 0, got -1"),
-        ({"seed": None}, r"seed must be an int >= 0, got None"),
-        ({"episodes": 0}, r"episodes must be a positive integer"),
-    ],
-)
-def test_train_runs_errors(kwargs, match):
-    args = {"runs": 1, "episodes": 1, "seed": 0, **kwargs}
-    with pytest.raises(ValueError, match=match):
-        train_runs(
-            lambda: gym.make("FrozenLake-v1"), lambda s: QLearningAgent(16, 4), **args
-        )
 
 
 def test_policy_agent_errors():
@@ -685,3 +693,140 @@ def test_expected_sarsa_target_lies_between_mean_and_max(q_row, r, epsilon, done
         assert got == r
     else:
         assert r + np.mean(q_row) - 1e-9 <= got <= r + max(q_row) + 1e-9
+
+
+# ------------------------------------------------------ Double Q-learning
+def test_double_q_update_by_hand():
+    """alpha = 1: the chosen table jumps to r + gamma * other[s', argmax own[s']]."""
+    agent = DoubleQLearningAgent(2, 2, alpha=1.0, gamma=0.5, seed=0)
+    agent.q1[1] = [4.0, 1.0]  # q1 prefers action 0 in s' = 1 ...
+    agent.q2[1] = [0.0, 8.0]  # ... which q2 values at 0
+    agent.q_table[1] = (agent.q1[1] + agent.q2[1]) / 2
+    coins = []
+    for _ in range(20):
+        before = agent.q1[0, 0], agent.q2[0, 0]
+        agent.q1[0, 0] = agent.q2[0, 0] = 0.0
+        agent.update(0, 0, 1.0, 1)
+        if agent.q1[0, 0] != 0.0:
+            coins.append(1)
+            assert agent.q1[0, 0] == 1.0 + 0.5 * 0.0  # q2[1, argmax q1[1]] = q2[1, 0]
+            assert agent.q2[0, 0] == 0.0
+        else:
+            coins.append(2)
+            assert agent.q2[0, 0] == 1.0 + 0.5 * 1.0  # q1[1, argmax q2[1]] = q1[1, 1]
+        assert agent.q_table[0, 0] == (agent.q1[0, 0] + agent.q2[0, 0]) / 2
+        del before
+    assert 1 in coins and 2 in coins  # both tables get updated
+
+
+def test_double_q_terminal_and_errors():
+    agent = DoubleQLearningAgent(2, 2, alpha=1.0, gamma=1.0, seed=1)
+    agent.q1[1] = agent.q2[1] = 5.0
+    agent.update(0, 1, 2.0, 1, done=True)
+    assert max(agent.q1[0, 1], agent.q2[0, 1]) == 2.0  # no bootstrap after done
+    with pytest.raises(ValueError, match=r"done must be a bool"):
+        agent.update(0, 1, 2.0, 1, done=1)
+    with pytest.raises(ValueError, match=r"action = 2 is out of range"):
+        agent.update(0, 2, 2.0, 1)
+
+
+def test_double_q_learns_the_chain_optimum():
+    mdp = chain_mdp(gamma=0.9)
+    agent = DoubleQLearningAgent(5, 2, alpha=0.2, gamma=0.9, epsilon=0.3, seed=0)
+    run = train(MDPEnv(mdp), agent, 2000, seed=0)
+    assert isinstance(run, TrainingRun)
+    q_star = value_iteration(mdp).Q
+    live = ~mdp.terminal_mask
+    np.testing.assert_allclose(agent.q_table[live], q_star[live], atol=0.05)
+    np.testing.assert_allclose(agent.q1[live], q_star[live], atol=0.1)
+
+
+def test_double_q_removes_the_maximization_bias():
+    """Sutton & Barto Figure 6.5: Q-learning goes LEFT from A most of the time in
+    episodes 10-30; Double Q-learning soon approaches the optimal eps / 2 = 5%."""
+    q = maximization_bias(False, episodes=150, runs=400, seed=1).mean(axis=0)
+    dq = maximization_bias(True, episodes=150, runs=400, seed=1).mean(axis=0)
+    assert 0.45 < q[0] < 0.55 and 0.45 < dq[0] < 0.55  # ties broken at random
+    assert q[10:30].mean() > 0.8
+    assert dq[10:30].mean() < q[10:30].mean() - 0.3
+    assert dq[-30:].mean() < 0.12
+
+
+def test_maximization_bias_errors():
+    with pytest.raises(ValueError, match=r"double must be a bool"):
+        maximization_bias(1)
+    with pytest.raises(ValueError, match=r"runs must be an integer >= 1"):
+        maximization_bias(True, runs=0)
+
+
+# ------------------------------------------------------ TD(0) and MC prediction
+@pytest.mark.parametrize("method, alpha", [("td", 0.05), ("mc", 0.02)])
+def test_random_walk_prediction_converges_to_the_true_values(method, alpha):
+    V = random_walk_prediction(method, alpha, episodes=300, runs=200, seed=0)
+    assert V.shape == (200, 301, 5)
+    np.testing.assert_array_equal(V[:, 0], 0.5)
+    np.testing.assert_allclose(V[:, -1].mean(axis=0), RANDOM_WALK_VALUES, atol=0.03)
+
+
+def test_random_walk_td_first_episode_changes_one_end_only():
+    """All estimates start equal, so TD(0)'s first episode changes only the state
+    it last left (Sutton & Barto's Example 6.2 remark): A or E."""
+    V = random_walk_prediction("td", 0.1, episodes=1, runs=100, seed=3)
+    changed = V[:, 1] != 0.5
+    assert (changed.sum(axis=1) == 1).all()
+    assert (changed[:, 1:4] == 0).all()
+    np.testing.assert_allclose(V[changed[:, 0], 1, 0], 0.45)
+    np.testing.assert_allclose(V[changed[:, 4], 1, 4], 0.55)
+
+
+def test_random_walk_td_beats_mc_early():
+    """Example 6.2's right panel: TD(0) alpha = 0.1 has a lower RMS error than MC
+    alpha = 0.02 after 50 episodes (averaged over runs)."""
+
+    def rms(V):
+        return np.sqrt(((V - RANDOM_WALK_VALUES) ** 2).mean(axis=2)).mean(axis=0)
+
+    td = rms(random_walk_prediction("td", 0.1, episodes=50, runs=200, seed=0))
+    mc = rms(random_walk_prediction("mc", 0.02, episodes=50, runs=200, seed=0))
+    assert td[-1] < mc[-1]
+
+
+def test_random_walk_prediction_errors():
+    with pytest.raises(ValueError, match=r"method must be one of 'td', 'mc'"):
+        random_walk_prediction("dp", 0.1, 1, 1)
+    with pytest.raises(ValueError, match=r"alpha must be in \(0, 1\]"):
+        random_walk_prediction("td", 0.0, 1, 1)
+
+
+# ------------------------------------------------------ the fast toy-text env
+@pytest.mark.parametrize(
+    "env_id, kwargs",
+    [("FrozenLake-v1", {}), ("CliffWalking-v1", {}), ("Taxi-v4", {})],
+)
+def test_fast_env_gives_the_same_trajectories(env_id, kwargs):
+    slow = gym.make(env_id, **kwargs)
+    fast = FastToyTextEnv(slow)
+    actions = np.random.default_rng(0).integers(slow.action_space.n, size=3000)
+    s1, _ = slow.reset(seed=5)
+    s2, _ = fast.reset(seed=5)
+    assert s1 == s2
+    for a in actions.tolist():
+        out1, out2 = slow.step(a)[:4], fast.step(a)[:4]
+        assert out1 == out2
+        if out1[2] or out1[3]:
+            assert slow.reset()[0] == fast.reset()[0]
+
+
+def test_fast_env_trains_identically():
+    def run(env):
+        agent = SarsaAgent(16, 4, alpha=0.2, gamma=0.95, epsilon=0.2, seed=2)
+        return train(env, agent, 200, seed=2).history
+
+    pd.testing.assert_frame_equal(
+        run(gym.make("FrozenLake-v1")), run(FastToyTextEnv(gym.make("FrozenLake-v1")))
+    )
+
+
+def test_fast_env_rejects_a_non_toy_text_env():
+    with pytest.raises(ValueError, match=r"env must be a toy-text environment"):
+        FastToyTextEnv(gym.make("CartPole-v1"))

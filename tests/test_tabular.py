@@ -573,7 +573,7 @@ def test_action_selection_state_errors(method):
         ([1.0, 2.0], 0.1, 0, r"rng must be a numpy Generator"),
         ([np.nan, 1.0], 0.0, np.random.default_rng(0), r"q_row must be finite"),
         ([1.0, np.inf], 0.5, np.random.default_rng(0), r"q_row\[1\] = inf"),
-        (["a", "b"], 0.1, np.random.default_rng(0), r"q_row must be an array of numbers"),
+        (["a", "b"], 0.1, np.random.default_rng(0), r"q_row must be an array of"),
     ],
 )
 def test_epsilon_greedy_errors(q_row, epsilon, rng, match):

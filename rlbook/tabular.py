@@ -453,6 +453,8 @@ class FastToyTextEnv(gym.Env):
             )
         self.observation_space = base.observation_space
         self.action_space = base.action_space
+        self.P = base.P  # the model, so that TabularMDP.from_gymnasium(fast) works
+        self.initial_state_distrib = base.initial_state_distrib
         n_s, n_a = int(base.observation_space.n), int(base.action_space.n)
         self._cum = [
             [np.cumsum([t[0] for t in base.P[s][a]]).tolist() for a in range(n_a)]

@@ -71,3 +71,19 @@ def test_plot_grid_paths(ax):
 def test_plot_grid_paths_rejects_bad_state(ax):
     with pytest.raises(ValueError, match=r"path 'x' must be states in \[0, 47\]"):
         plot_grid_paths(ax, {"x": [36, 48]})
+
+
+def test_mean_and_se_and_band(ax):
+    from rlbook.plots.tabular import mean_and_se, plot_mean_band
+
+    runs = np.array([[0.0, 2.0, 4.0], [2.0, 2.0, 0.0], [4.0, 2.0, 2.0]])
+    mean, se = mean_and_se(runs)
+    np.testing.assert_allclose(mean, [2.0, 2.0, 2.0])
+    np.testing.assert_allclose(se, [2.0 / np.sqrt(3), 0.0, 2.0 / np.sqrt(3)])
+    line = plot_mean_band(ax, np.arange(3), runs, label="m", color="tab:red")
+    np.testing.assert_allclose(line.get_ydata(), mean)
+    assert len(ax.collections) == 1  # the band
+    with pytest.raises(ValueError, match=r"at least 2 runs"):
+        mean_and_se([[1.0, 2.0]])
+    with pytest.raises(ValueError, match=r"x has shape \(2,\)"):
+        plot_mean_band(ax, np.arange(2), runs)

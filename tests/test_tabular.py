@@ -830,3 +830,50 @@ def test_fast_env_trains_identically():
 def test_fast_env_rejects_a_non_toy_text_env():
     with pytest.raises(ValueError, match=r"env must be a toy-text environment"):
         FastToyTextEnv(gym.make("CartPole-v1"))
+
+
+def test_fast_env_keeps_the_model():
+    fast = FastToyTextEnv(gym.make("CliffWalking-v1"))
+    mdp = TabularMDP.from_gymnasium(fast, gamma=1.0)
+    ref = TabularMDP.from_gymnasium(gym.make("CliffWalking-v1"), gamma=1.0)
+    np.testing.assert_array_equal(mdp.P, ref.P)
+    np.testing.assert_array_equal(mdp.R, ref.R)
+
+
+# ------------------------------------------------ python -m rlbook.experiments tabular
+def test_experiment_tabular_writes_both_files(tmp_path, capsys):
+    from rlbook.experiments import main
+    from rlbook.experiments.tabular import make_agent
+
+    args = ["tabular", "--seeds", "3", "--variants", "cliff-sarsa,lake-q-learning",
+            "--workers", "1", "--out-dir", str(tmp_path)]  # fmt: skip
+    assert main(args) == 0
+    assert "wrote 100 rows" in capsys.readouterr().out
+    curves = pd.read_csv(tmp_path / "tabular_curves.csv")
+    runs = pd.read_csv(tmp_path / "tabular_runs.csv")
+    sizes = curves.groupby("variant").size().to_dict()
+    assert sizes == {"cliff-sarsa": 50, "lake-q-learning": 50}
+    assert runs["variant"].tolist() == ["cliff-sarsa", "lake-q-learning"]
+    cliff, lake = runs.iloc[0], runs.iloc[1]
+    assert np.isnan(cliff["success_exact"]) and 0 < cliff["greedy_length"] <= 100
+    assert 0 < lake["success_exact"] <= 0.7402 + 1e-6
+    # the block means are those of train() on the same seed
+    env = FastToyTextEnv(gym.make("CliffWalking-v1"))
+    returns = train(env, make_agent("cliff-sarsa", 3), 500, seed=3).history["return"]
+    blocks = returns.to_numpy().reshape(50, 10).mean(axis=1)
+    sarsa = curves[curves["variant"] == "cliff-sarsa"]["mean_return"].to_numpy()
+    np.testing.assert_allclose(sarsa, blocks, atol=1e-4)
+    assert cliff["last100"] == pytest.approx(returns.iloc[-100:].mean(), abs=1e-4)
+
+
+def test_committed_tabular_results_are_the_default_runs():
+    from pathlib import Path
+
+    data = Path(__file__).resolve().parent.parent / "data"
+    runs = pd.read_csv(data / "tabular_runs.csv")
+    curves = pd.read_csv(data / "tabular_curves.csv")
+    assert len(runs) == 80 and sorted(runs["seed"].unique()) == list(range(20))
+    assert len(curves) == 3 * 20 * 50 + 20 * 50
+    lake = runs[runs["variant"] == "lake-q-learning"].set_index("seed")
+    assert lake.loc[0, "success_exact"] == pytest.approx(0.7298, abs=5e-5)
+    assert lake["success_exact"].min() == pytest.approx(0.6390, abs=5e-5)

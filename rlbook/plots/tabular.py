@@ -15,7 +15,14 @@ import numpy as np
 from rlbook.dp import optimal_actions
 from rlbook.plots.grid import CLIFFWALKING_ACTIONS, plot_policy, plot_values
 
-__all__ = ["CLIFF_SHAPE", "cliff_mask", "plot_grid_paths", "plot_q_table"]
+__all__ = [
+    "CLIFF_SHAPE",
+    "cliff_mask",
+    "mean_and_se",
+    "plot_grid_paths",
+    "plot_mean_band",
+    "plot_q_table",
+]
 
 #: rows, columns of Gymnasium's CliffWalking (start 36, goal 47, cliff 37..46)
 CLIFF_SHAPE = (4, 12)
@@ -167,3 +174,53 @@ def plot_grid_paths(
     if title:
         ax.set_title(title)
     return lines
+
+
+def mean_and_se(runs: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Mean over runs (axis 0) and its standard error, ``std(ddof=1) / sqrt(n)``.
+
+    >>> m, se = mean_and_se([[0.0, 1.0], [2.0, 3.0]])
+    >>> m.tolist(), se.tolist()
+    ([1.0, 2.0], [1.0, 1.0])
+    """
+    y = np.asarray(runs, dtype=float)
+    if y.ndim < 1 or y.shape[0] < 2:
+        raise ValueError(
+            f"runs must hold at least 2 runs along axis 0, got shape {y.shape}"
+        )
+    return y.mean(axis=0), y.std(axis=0, ddof=1) / np.sqrt(y.shape[0])
+
+
+def plot_mean_band(
+    ax: Any,
+    x: Any,
+    runs: Any,
+    *,
+    label: str | None = None,
+    color: Any = None,
+    band_alpha: float = 0.25,
+) -> Any:
+    """The mean over runs as a line with a ± 1 standard error band around it.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    x : array_like, shape (T,)
+    runs : array_like, shape (n_runs, T), n_runs >= 2
+    label, color : passed to ``ax.plot``
+    band_alpha : float
+        Opacity of the band.
+
+    Returns
+    -------
+    the mean's Line2D
+    """
+    mean, se = mean_and_se(runs)
+    x = np.asarray(x)
+    if x.shape != mean.shape:
+        raise ValueError(f"x has shape {x.shape} but each run has shape {mean.shape}")
+    (line,) = ax.plot(x, mean, label=label, color=color)
+    ax.fill_between(
+        x, mean - se, mean + se, color=line.get_color(), alpha=band_alpha, linewidth=0
+    )
+    return line

@@ -13,9 +13,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from rlbook._validate import check_index, check_int, check_number
 from rlbook.mdp import TabularMDP
 
-__all__ = ["FORWARD", "LEFT", "RIGHT", "WalkingRobotEnv"]
+__all__ = ["FORWARD", "LEFT", "RIGHT", "WalkingRobotEnv", "plot_transitions"]
 
 FORWARD, LEFT, RIGHT = 0, 1, 2
 
@@ -62,18 +63,9 @@ class WalkingRobotEnv(gym.Env):
         max_episode_steps: int = 50,
         render_mode: str | None = None,
     ) -> None:
-        if not isinstance(width, (int, np.integer)) or width < 1:
-            raise ValueError(f"width must be a positive integer, got {width!r}")
-        if not 0.0 <= drift <= 0.5:
-            raise ValueError(f"drift must be in [0, 0.5], got {drift}")
-        if (
-            not isinstance(max_episode_steps, (int, np.integer))
-            or max_episode_steps < 1
-        ):
-            raise ValueError(
-                "max_episode_steps must be a positive integer, "
-                f"got {max_episode_steps!r}"
-            )
+        width = check_int(width, "width", low=1)
+        drift = check_number(drift, "drift", low=0, high=0.5)
+        max_episode_steps = check_int(max_episode_steps, "max_episode_steps", low=1)
         if render_mode not in (None, "ansi"):
             raise ValueError(f"render_mode must be None or 'ansi', got {render_mode!r}")
         self.width = int(width)
@@ -145,3 +137,54 @@ class WalkingRobotEnv(gym.Env):
             + "".join("R" if y == self.s else "." for y in range(self.width))
             + "|\n"
         )
+
+
+def plot_transitions(ax: Any, env: WalkingRobotEnv, action: int = FORWARD) -> list:
+    """Draw the robot's transition diagram for one action, read from ``env.P``.
+
+    One circle per cell (and one for "fallen"); an arrow for every transition of
+    ``action`` with positive probability, labelled ``probability, reward``.
+
+    Returns
+    -------
+    list of the arrow annotations (one per transition drawn).
+    """
+    from matplotlib.patches import Circle
+
+    env = getattr(env, "unwrapped", env)
+    check_index(action, 3, "action")
+    W = env.width
+    pos = {y: (2.0 * y, 0.0) for y in range(W)} | {W: (W - 1.0, -2.6)}
+    for s, (x, y) in pos.items():
+        ax.add_patch(Circle((x, y), 0.42, fc="white", ec="k", lw=1.2))
+        name, size = ("fallen", 9) if s == W else (str(s), 11)
+        ax.text(x, y, name, ha="center", va="center", fontsize=size)
+    arrows = [
+        _transition_arrow(ax, pos[s], pos[s2], f"{p:.1f}, {r:+.0f}", s, s2, W)
+        for s in range(W)
+        for p, s2, r, _ in env.P[s][action]
+    ]
+    ax.set_xlim(-1.0, 2.0 * W - 1.0)
+    ax.set_ylim(-3.3, 1.6)
+    ax.set_aspect("equal")
+    ax.axis("off")
+    return arrows
+
+
+def _transition_arrow(ax, start, end, label, s, s2, fallen):
+    """One labelled arrow of :func:`plot_transitions` (a loop when ``s2 == s``)."""
+    (x1, y1), (x2, y2) = start, end
+    style = {"arrowstyle": "->", "lw": 1.0}
+    if s2 == s:  # a loop above the cell
+        style["connectionstyle"] = "arc3,rad=-2.2"
+        ax.text(x1, y1 + 1.05, label, ha="center", fontsize=8)
+        return ax.annotate(
+            "", xy=(x1 + 0.2, y1 + 0.4), xytext=(x1 - 0.2, y1 + 0.4), arrowprops=style
+        )
+    bend = 0.0 if s2 == fallen else 0.35
+    style |= {"shrinkA": 12, "shrinkB": 12, "connectionstyle": f"arc3,rad={bend}"}
+    off = 0.0 if s2 == fallen else (-0.55 if s2 > s else 0.35)
+    ax.text(
+        (x1 + x2) / 2, (y1 + y2) / 2 + off, label, ha="center", fontsize=8, color="0.2"
+    )
+    return ax.annotate("", xy=(x2, y2), xytext=(x1, y1), arrowprops=style)

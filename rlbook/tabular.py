@@ -58,7 +58,6 @@ from rlbook.exploration import (
     epsilon_greedy_probs,
     select_epsilon_greedy,
 )
-from rlbook.mdp import TabularMDP, as_policy_matrix
 from rlbook.rollout import PolicyAgent, TrainingRun, make_history
 
 __all__ = [
@@ -74,7 +73,6 @@ __all__ = [
     "SarsaAgent",
     "epsilon_greedy",
     "epsilon_greedy_probs",
-    "expected_return_within",
     "maximization_bias",
     "random_walk_prediction",
     "train",
@@ -790,58 +788,3 @@ def maximization_bias(
         ib = i[went]
         qb[ib, went, b[went]] += alpha * (r[went] - qb[ib, went, b[went]])
     return left
-
-
-# ------------------------------------------------------ exact evaluation
-def expected_return_within(
-    mdp: TabularMDP, policy: Any, start: Any, horizon: int
-) -> float:
-    """Exact expected undiscounted return of ``policy`` in the first ``horizon``
-    steps, from the start distribution ``start``.
-
-    Propagates the state distribution :math:`d_{t+1} = d_t P_\\pi` over live states
-    and sums :math:`\\sum_{t < horizon} d_t\\, r_\\pi`; terminal states absorb. This is
-    what a Gymnasium ``TimeLimit(horizon)`` episode earns on average, so for
-    FrozenLake (reward 1 only at the goal) it is the success probability of the
-    policy within the time limit.
-
-    Parameters
-    ----------
-    mdp : TabularMDP
-    policy : array_like, (S,) actions or (S, A) probabilities
-    start : int or array_like, shape (S,)
-        Start state, or start distribution.
-    horizon : int
-        Number of steps.
-
-    Examples
-    --------
-    A coin-flip chain: each step succeeds (reward 1, terminal) with probability 1/2.
-
-    >>> mdp = TabularMDP([[[0.5, 0.5]], [[0.0, 1.0]]], [[0.5], [0.0]], 1.0,
-    ...                  terminal=[False, True])
-    >>> expected_return_within(mdp, [0, 0], start=0, horizon=3)
-    0.875
-    """
-    if not isinstance(mdp, TabularMDP):
-        raise ValueError(f"mdp must be a TabularMDP, got {type(mdp).__name__}")
-    pi = as_policy_matrix(mdp, policy)
-    horizon = check_int(horizon, "horizon", low=1)
-    S = mdp.n_states
-    if isinstance(start, (int, np.integer)) and not isinstance(start, bool):
-        d = np.zeros(S)
-        d[mdp.check_state(start, "start")] = 1.0
-    else:
-        d = np.asarray(start, dtype=float)
-        if d.shape != (S,) or np.any(d < 0) or abs(d.sum() - 1.0) > 1e-8:
-            raise ValueError(
-                f"start must be a state or a distribution of shape ({S},) summing to 1"
-            )
-    live = ~mdp.terminal_mask
-    P_pi = np.einsum("sa,sat->st", pi, mdp.P) * live[:, None]
-    r_pi = np.einsum("sa,sa->s", pi, mdp.R) * live
-    total = 0.0
-    for _ in range(horizon):
-        total += float(d @ r_pi)
-        d = d @ P_pi
-    return total

@@ -7,10 +7,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from rlbook.dp import value_iteration
+from rlbook.dp import expected_return_within, value_iteration
 from rlbook.mdp import TabularMDP
 from rlbook.rollout import DEFAULT_MAX_STEPS, PolicyAgent, evaluate, run_episode
-from rlbook.tabular import expected_return_within
 
 # deterministic 4x4 FrozenLake: RIGHT, RIGHT, DOWN, DOWN, DOWN, RIGHT reaches the goal
 GOAL_PATH = [2, 2, 1, 0, 1, 0, 1, 0, 2, 2, 1, 0, 0, 2, 2, 0]

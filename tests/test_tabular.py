@@ -27,7 +27,6 @@ from rlbook.tabular import (
     SarsaAgent,
     epsilon_greedy,
     epsilon_greedy_probs,
-    expected_return_within,
     maximization_bias,
     random_walk_prediction,
     train,
@@ -434,26 +433,6 @@ def test_train_seeds_with_an_agent_factory():
     pd.testing.assert_frame_equal(res.runs[1].history, alone.history)
 
 
-def test_expected_return_within_matches_policy_evaluation_for_long_horizon():
-    from rlbook.dp import policy_evaluation
-
-    env = gym.make("FrozenLake-v1")
-    mdp = TabularMDP.from_gymnasium(env, gamma=1.0)
-    policy = value_iteration(mdp.with_gamma(0.99)).policy
-    v = policy_evaluation(mdp, policy)[0]
-    assert expected_return_within(mdp, policy, 0, 5000) == pytest.approx(v, abs=1e-9)
-    # the 100-step time limit costs success probability
-    assert expected_return_within(mdp, policy, 0, 100) < v - 0.05
-
-
-def test_expected_return_within_by_hand():
-    mdp = TabularMDP(
-        [[[0.5, 0.5]], [[0.0, 1.0]]], [[0.5], [0.0]], 1.0, terminal=[False, True]
-    )
-    assert expected_return_within(mdp, [0, 0], 0, 1) == pytest.approx(0.5)
-    assert expected_return_within(mdp, [0, 0], [0.5, 0.5], 2) == pytest.approx(0.375)
-
-
 def test_policy_agent():
     agent = PolicyAgent(np.array([2, 0, 1]))
     assert [agent.greedy_action(s) for s in range(3)] == [2, 0, 1]
@@ -631,23 +610,6 @@ def test_train_errors(env, agent, kwargs, match):
     kwargs = {"episodes": 1, **kwargs}
     with pytest.raises(ValueError, match=match):
         train(gym.make(env), agent, **kwargs)
-
-
-@pytest.mark.parametrize(
-    "policy, start, horizon, match",
-    [
-        ([0, 0], 0, 0, r"horizon must be an integer >= 1"),
-        ([0, 0], 5, 3, r"start = 5 is out of range"),
-        ([0, 0], [0.2, 0.2], 3, r"start must be a state or a distribution"),
-        ([0, 3], 0, 3, r"policy\[1\] = 3 is not an action"),
-    ],
-)
-def test_expected_return_within_errors(policy, start, horizon, match):
-    mdp = TabularMDP(
-        [[[0.5, 0.5]], [[0.0, 1.0]]], [[0.5], [0.0]], 1.0, terminal=[False, True]
-    )
-    with pytest.raises(ValueError, match=match):
-        expected_return_within(mdp, policy, start, horizon)
 
 
 def test_policy_agent_errors():

@@ -517,8 +517,9 @@ def check_optimistic_agent(make_agent: Callable[[int], Any]) -> int:
     """
     import gymnasium as gym
 
+    from rlbook.dp import expected_return_within
     from rlbook.mdp import TabularMDP
-    from rlbook.tabular import FastToyTextEnv, expected_return_within, train
+    from rlbook.tabular import FastToyTextEnv, train
 
     lake = gym.make("FrozenLake-v1")
     mdp = TabularMDP.from_gymnasium(lake, gamma=0.99)

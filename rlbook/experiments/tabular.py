@@ -27,7 +27,7 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 
-from rlbook.dp import value_iteration
+from rlbook.dp import expected_return_within, value_iteration
 from rlbook.experiments import Experiment
 from rlbook.mdp import TabularMDP
 from rlbook.rollout import run_episode
@@ -37,7 +37,6 @@ from rlbook.tabular import (
     FastToyTextEnv,
     QLearningAgent,
     SarsaAgent,
-    expected_return_within,
     train,
 )
 

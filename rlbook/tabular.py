@@ -1,4 +1,8 @@
-"""Model-free tabular control: ε-greedy, Q-learning, SARSA, Expected SARSA (chapter 4).
+"""Model-free tabular learning (chapter 4): Q-learning, SARSA, Expected SARSA and
+Double Q-learning agents, their training loop :func:`train`, a fast drop-in for the
+toy-text environments (:class:`FastToyTextEnv`), and two small tasks run as one numpy
+batch of independent runs: TD(0)/Monte Carlo prediction on the random walk and the
+maximization-bias example.
 
 Every agent keeps a table ``q_table[s, a]`` (shape ``(S, A)``, floats, zeros at the
 start) and learns from single transitions ``(s, a, r, s')`` by a temporal-difference
@@ -6,14 +10,16 @@ update
 
 .. math:: Q(s, a) \\leftarrow Q(s, a) + \\alpha \\,[\\,y - Q(s, a)\\,]
 
-whose target ``y`` is what tells the three methods apart:
+whose target ``y`` is what tells the methods apart:
 
 * Q-learning: :math:`y = r + \\gamma \\max_{a'} Q(s', a')` (off-policy; its fixed point
   is ``Q*``, the Bellman optimality equation);
 * SARSA: :math:`y = r + \\gamma Q(s', a')` with ``a'`` the action actually taken next
   (on-policy);
 * Expected SARSA: :math:`y = r + \\gamma \\sum_{a'} \\pi(a' \\mid s') Q(s', a')` with
-  ``pi`` the ε-greedy policy.
+  ``pi`` the ε-greedy policy;
+* Double Q-learning: two tables, one choosing the best next action and the other
+  valuing it (:class:`DoubleQLearningAgent`).
 
 After a *terminal* transition (``done=True``; Gymnasium's ``terminated``) there is no
 next state to bootstrap from and ``y = r``. A *truncated* episode (a time limit) is

@@ -10,14 +10,17 @@ Readers who meet QuantEcon's ``DiscreteDP``: its ``R`` is our ``R``, its ``Q`` i
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from rlbook._validate import check_array, check_int, check_number
 from rlbook.mdp import TabularMDP, as_policy_matrix, uniform_random_policy
 
 __all__ = [
+    "BellmanModel",
     "EvaluationResult",
     "SolveResult",
     "bellman_expectation",
@@ -25,6 +28,7 @@ __all__ = [
     "greedy_policy",
     "iterative_policy_evaluation",
     "optimal_actions",
+    "optimality_sweeps",
     "policy_evaluation",
     "policy_iteration",
     "q_from_v",
@@ -92,11 +96,233 @@ class SolveResult:
     history: np.ndarray | None = field(default=None, repr=False)
 
 
+@dataclass(frozen=True, eq=False)
+class BellmanModel:
+    """An MDP laid out once for fast Bellman backups: ``Q = R + gamma * P V``.
+
+    Build it with :meth:`from_mdp` or :meth:`from_arrays`; every backup in this module
+    (:func:`q_from_v`, the operators, :func:`value_iteration`) and the CS229 learner
+    of chapter 7 go through :meth:`q` and :meth:`optimality_backup`. The discount and
+    the terminal states are folded into the arrays on construction: ``gP`` is
+    ``gamma * P`` as one ``(S*A, S)`` matrix whose terminal rows are zero, and ``R``
+    is flat with zero terminal entries, so a backup is one matrix-vector product, an
+    addition and a max over actions, and a terminal state's action values are 0.
+
+    Attributes
+    ----------
+    gP : ndarray, shape (S * A, S)
+        Row ``s * A + a`` is ``gamma * P(. | s, a)`` (zero for terminal ``s``).
+    R : ndarray, shape (S * A,)
+        ``R(s, a)`` in the same order (zero for terminal ``s``).
+    gamma : float
+    terminal : ndarray of bool, shape (S,)
+    n_states, n_actions : int
+    """
+
+    gP: np.ndarray
+    R: np.ndarray
+    gamma: float
+    terminal: np.ndarray
+    n_states: int
+    n_actions: int
+
+    @classmethod
+    def from_mdp(cls, mdp: TabularMDP) -> BellmanModel:
+        """The model of a validated :class:`~rlbook.mdp.TabularMDP`."""
+        mdp = _check_mdp(mdp)
+        return cls._build(mdp.P, mdp.R, mdp.gamma, mdp.terminal_mask)
+
+    @classmethod
+    def from_arrays(
+        cls,
+        P: Any,
+        R: Any,
+        gamma: float,
+        *,
+        terminal: Any = None,
+        p_layout: str = "sas'",
+    ) -> BellmanModel:
+        """A model from raw arrays, in either common layout.
+
+        Parameters
+        ----------
+        P : array_like
+            ``P[s, a, s']`` (``p_layout="sas'"``, this package's layout) or
+            ``P[s, s', a]`` (``p_layout="ss'a"``, the CS229 handout's
+            ``transition_probs``).
+        R : array_like, shape (S, A) or (S,)
+            Rewards ``R(s, a)``, or state rewards ``R(s)`` (the same for every action).
+        gamma : float
+            Discount factor in ``[0, 1]``.
+        terminal : array_like of bool, shape (S,), optional
+            States whose value is held at 0.
+        p_layout : {"sas'", "ss'a"}
+
+        The arrays are not checked to be probabilities (a learned model may have
+        all-zero rows for untried pairs); shapes, finiteness and ``gamma`` are.
+
+        Examples
+        --------
+        Two states, two actions; action 1 moves to state 1, which pays 1 per step.
+
+        >>> P = np.zeros((2, 2, 2)); P[:, 0, 0] = 1; P[:, 1, 1] = 1   # [s, a, s']
+        >>> model = BellmanModel.from_arrays(P.transpose(0, 2, 1), [0.0, 1.0], 0.5,
+        ...                                  p_layout="ss'a")
+        >>> model.q(np.array([0.0, 2.0]))
+        array([[0., 1.],
+               [1., 2.]])
+        """
+        P = check_array(P, "P", ndim=3)
+        if p_layout == "ss'a":
+            P = P.transpose(0, 2, 1)
+        elif p_layout != "sas'":
+            raise ValueError(f'p_layout must be "sas\'" or "ss\'a", got {p_layout!r}')
+        S, A = P.shape[0], P.shape[1]
+        if P.shape[2] != S or S == 0 or A == 0:
+            raise ValueError(
+                f"P must hold S x A x S probabilities in layout {p_layout!r}, "
+                f"got shape {P.shape}"
+            )
+        R = check_array(R, "R")
+        if R.shape == (S,):
+            R = np.broadcast_to(R[:, None], (S, A))
+        elif R.shape != (S, A):
+            raise ValueError(
+                f"R must have shape (S, A) = ({S}, {A}) or (S,) = ({S},), got {R.shape}"
+            )
+        gamma = check_number(gamma, "gamma", low=0, high=1)
+        if terminal is None:
+            terminal = np.zeros(S, dtype=bool)
+        else:
+            terminal = check_array(terminal, "terminal", dtype=bool)
+            if terminal.shape != (S,):
+                raise ValueError(
+                    f"terminal must have shape (S,) = ({S},), got {terminal.shape}"
+                )
+        return cls._build(P, R, gamma, terminal)
+
+    @classmethod
+    def _build(cls, P, R, gamma, terminal) -> BellmanModel:
+        S, A = P.shape[0], P.shape[1]
+        gP = np.multiply(gamma, P, dtype=float).reshape(S * A, S)  # a fresh C array
+        R = np.array(R, dtype=float).reshape(S * A)
+        terminal = np.array(terminal, dtype=bool)
+        if terminal.any():
+            rows = np.repeat(terminal, A)
+            gP[rows] = 0.0
+            R[rows] = 0.0
+        for arr in (gP, R, terminal):
+            arr.flags.writeable = False
+        return cls(gP, R, float(gamma), terminal, S, A)
+
+    def q(self, V: np.ndarray) -> np.ndarray:
+        """Action values ``Q[s, a] = R(s, a) + gamma * sum_s' P(s'|s, a) V(s')``,
+        an ``(S, A)`` array (0 for terminal ``s``). ``V`` is not checked."""
+        Q = self.gP @ V
+        Q += self.R
+        return Q.reshape(self.n_states, self.n_actions)
+
+    def optimality_backup(
+        self, V: np.ndarray, Q: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """One Bellman optimality backup: ``(max_a Q[s, a], Q)`` with ``Q = q(V)``.
+
+        ``Q``, if given, is an ``(S*A,)`` float buffer to write into (saves an
+        allocation per sweep). The max over the few actions is taken column by column,
+        which is much cheaper than ``Q.max(axis=1)`` for small ``A``.
+        """
+        if Q is None:
+            Q = np.empty(self.n_states * self.n_actions)
+        np.dot(self.gP, V, out=Q)
+        Q += self.R
+        Q2 = Q.reshape(self.n_states, self.n_actions)
+        new = Q2[:, 0].copy()
+        for a in range(1, self.n_actions):
+            np.maximum(new, Q2[:, a], out=new)
+        return new, Q2
+
+
+def optimality_sweeps(
+    model: BellmanModel,
+    V0: Any,
+    tol: float,
+    max_iter: int,
+    *,
+    record: bool = False,
+) -> tuple[np.ndarray, int, bool, np.ndarray, np.ndarray | None]:
+    """Synchronous value-iteration sweeps ``V <- max_a [R + gamma P V]``.
+
+    Every state is backed up from the previous sweep's values until a sweep changes
+    no value by ``tol`` or more, or ``max_iter`` sweeps have been made.
+
+    Parameters
+    ----------
+    model : BellmanModel
+    V0 : array_like, shape (S,)
+        Starting values (not modified; terminal entries are taken as 0).
+    tol : float
+        Stop when ``max_s |V_k(s) - V_{k-1}(s)| < tol``.
+    max_iter : int
+        Give up after this many sweeps.
+    record : bool
+        Also return every sweep's values.
+
+    Returns
+    -------
+    (V, sweeps, converged, deltas, history)
+        ``sweeps`` counts every sweep made, including the last one whose change was
+        below ``tol`` (1 means ``V0`` was already a fixed point within ``tol``);
+        ``deltas[k]`` is sweep ``k``'s largest change; ``history`` holds
+        ``V_0, V_1, ...`` as rows when ``record`` is true, else ``None``.
+
+    Examples
+    --------
+    >>> model = BellmanModel.from_arrays([[[0.0, 1.0]], [[0.0, 1.0]]],
+    ...                                  [[1.0], [0.0]], 0.9, terminal=[False, True])
+    >>> V, sweeps, converged, deltas, _ = optimality_sweeps(model, [0.0, 0.0], 1e-8, 10)
+    >>> V, sweeps, converged, deltas
+    (array([1., 0.]), 2, True, array([1., 0.]))
+    """
+    if not isinstance(model, BellmanModel):
+        raise ValueError(f"model must be a BellmanModel, got {type(model).__name__}")
+    tol = check_number(tol, "tol", low=0, open_low=True)
+    max_iter = check_int(max_iter, "max_iter", low=1)
+    V = check_array(V0, "V0", shape=(model.n_states,)).copy()
+    V[model.terminal] = 0.0
+    Q = np.empty(model.n_states * model.n_actions)
+    history = [V.copy()] if record else None
+    deltas = np.empty(max_iter)
+    sweeps, converged = 0, False
+    while sweeps < max_iter:
+        new, _ = model.optimality_backup(V, Q)
+        deltas[sweeps] = delta = np.abs(new - V).max()
+        V = new
+        sweeps += 1
+        if record:
+            history.append(V.copy())
+        if delta < tol:
+            converged = True
+            break
+    hist = np.array(history) if record else None
+    return V, sweeps, converged, deltas[:sweeps].copy(), hist
+
+
 # ----------------------------------------------------------------- helpers
 def _check_mdp(mdp: Any) -> TabularMDP:
     if not isinstance(mdp, TabularMDP):
         raise ValueError(f"mdp must be a TabularMDP, got {type(mdp).__name__}")
     return mdp
+
+
+_MODELS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _model(mdp: TabularMDP) -> BellmanModel:
+    """The :class:`BellmanModel` of ``mdp``, built once per (immutable) MDP."""
+    model = _MODELS.get(mdp)
+    if model is None:
+        model = _MODELS[mdp] = BellmanModel.from_mdp(mdp)
+    return model
 
 
 def _check_V(mdp: TabularMDP, V: Any, name: str = "V") -> np.ndarray:
@@ -110,21 +336,9 @@ def _check_V(mdp: TabularMDP, V: Any, name: str = "V") -> np.ndarray:
     return V
 
 
-def _check_positive(value: Any, name: str) -> float:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(
-        value, (int, float, np.integer, np.floating)
-    ):
-        raise ValueError(f"{name} must be a positive number, got {value!r}")
-    if not np.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be a positive number, got {value!r}")
-    return float(value)
-
-
 def _check_tol(tol: Any, max_iter: Any) -> tuple[float, int]:
-    tol = _check_positive(tol, "tol")
-    if not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
-        raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
-    return float(tol), int(max_iter)
+    tol = check_number(tol, "tol", low=0, open_low=True)
+    return tol, check_int(max_iter, "max_iter", low=1)
 
 
 def _policy_model(mdp: TabularMDP, pi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -201,11 +415,7 @@ def q_from_v(mdp: TabularMDP, V: Any) -> np.ndarray:
            [0., 0.]])
     """
     mdp = _check_mdp(mdp)
-    V = _check_V(mdp, V)
-    S, A = mdp.n_states, mdp.n_actions
-    Q = mdp.R + mdp.gamma * (mdp.P.reshape(S * A, S) @ V).reshape(S, A)
-    Q[mdp.terminal_mask] = 0.0
-    return Q
+    return _model(mdp).q(_check_V(mdp, V))
 
 
 def bellman_optimality(mdp: TabularMDP, V: Any) -> np.ndarray:
@@ -400,48 +610,20 @@ def value_iteration(
     (array([1., 0.]), array([1, 0]), True)
     """
     mdp = _check_mdp(mdp)
-    tol, max_iter = _check_tol(tol, max_iter)
-    V = np.zeros(mdp.n_states) if V0 is None else _check_V(mdp, V0, "V0").copy()
-    terminal = mdp.terminal_mask
-    V[terminal] = 0.0
-    S, A = mdp.n_states, mdp.n_actions
-    R, gamma = mdp.R, mdp.gamma
-    # One matrix-vector product per sweep, with gamma folded into the matrix and
-    # the max over actions taken column by column (much cheaper than .max(axis=1)
-    # for the few actions of the course's models).
-    gP = gamma * mdp.P.reshape(S * A, S)
-    R_flat = R.ravel()
-    Q = np.empty(S * A)
-    Q_cols = [Q.reshape(S, A)[:, a] for a in range(A)]
-    has_terminal = bool(terminal.any())
-    history = [V.copy()] if record else None
-    deltas = []
-    converged = False
-    for _ in range(max_iter):
-        np.dot(gP, V, out=Q)  # Q = R + gamma * P V, in place
-        Q += R_flat
-        new = Q_cols[0].copy()
-        for col in Q_cols[1:]:
-            np.maximum(new, col, out=new)
-        if has_terminal:
-            new[terminal] = 0.0
-        delta = float(np.abs(new - V).max())
-        V = new
-        deltas.append(delta)
-        if record:
-            history.append(V.copy())
-        if delta < tol:
-            converged = True
-            break
-    Q = q_from_v(mdp, V)
+    model = _model(mdp)
+    V0 = np.zeros(mdp.n_states) if V0 is None else _check_V(mdp, V0, "V0")
+    V, sweeps, converged, deltas, history = optimality_sweeps(
+        model, V0, tol, max_iter, record=record
+    )
+    Q = model.q(V)
     return SolveResult(
         V=V,
         policy=_greedy(mdp, Q),
         Q=Q,
-        iterations=len(deltas),
+        iterations=sweeps,
         converged=converged,
-        deltas=np.array(deltas),
-        history=np.array(history) if record else None,
+        deltas=deltas,
+        history=history,
     )
 
 
@@ -470,10 +652,8 @@ def policy_iteration(
         states whose action changed at each one (0 at the last).
     """
     mdp = _check_mdp(mdp)
-    if not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
-        raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
-    if isinstance(atol, (bool, np.bool_)) or not np.isfinite(atol) or atol < 0:
-        raise ValueError(f"atol must be a number >= 0, got {atol!r}")
+    max_iter = check_int(max_iter, "max_iter", low=1)
+    atol = check_number(atol, "atol", low=0)
     if policy0 is None:
         policy0 = uniform_random_policy(mdp)
     pi = as_policy_matrix(mdp, policy0)

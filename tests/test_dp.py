@@ -10,11 +10,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from rlbook.dp import (
+    BellmanModel,
     bellman_expectation,
     bellman_optimality,
     greedy_policy,
     iterative_policy_evaluation,
     optimal_actions,
+    optimality_sweeps,
     policy_evaluation,
     policy_iteration,
     q_from_v,
@@ -295,11 +297,11 @@ def test_gamma_one_improper_policy_is_an_error_not_a_hang():
 @pytest.mark.parametrize(
     "call, match",
     [
-        (lambda m: value_iteration(m, tol=0), "tol must be a positive number"),
-        (lambda m: value_iteration(m, tol=-1.0), "tol must be a positive number"),
+        (lambda m: value_iteration(m, tol=0), "tol must be"),
+        (lambda m: value_iteration(m, tol=-1.0), "tol must be"),
         (
             lambda m: value_iteration(m, max_iter=0),
-            "max_iter must be a positive integer",
+            "max_iter must be an integer >= 1",
         ),
         (
             lambda m: value_iteration(m, V0=np.zeros(4)),
@@ -310,19 +312,100 @@ def test_gamma_one_improper_policy_is_an_error_not_a_hang():
         (lambda m: policy_evaluation(m, [0, 1]), r"policy must have shape"),
         (
             lambda m: policy_iteration(m, max_iter=0),
-            "max_iter must be a positive integer",
+            "max_iter must be an integer >= 1",
         ),
         (
             lambda m: iterative_policy_evaluation(m, [0] * 5, max_iter=1.5),
             "max_iter must be",
         ),
         (lambda m: value_iteration("not an mdp"), "mdp must be a TabularMDP"),
-        (lambda m: value_iteration(m, tol="a"), "tol must be a positive number"),
-        (lambda m: value_iteration(m, tol=None), "tol must be a positive number"),
-        (lambda m: value_iteration(m, tol=np.inf), "tol must be a positive number"),
-        (lambda m: policy_iteration(m, atol=-1.0), "atol must be a number >= 0"),
+        (lambda m: value_iteration(m, tol="a"), "tol must be"),
+        (lambda m: value_iteration(m, tol=None), "tol must be"),
+        (lambda m: value_iteration(m, tol=np.inf), "tol must be"),
+        (lambda m: policy_iteration(m, atol=-1.0), "atol must be >= 0"),
     ],
 )
 def test_bad_input_messages(call, match):
     with pytest.raises(ValueError, match=match):
         call(random_mdp(0))
+
+
+# ------------------------------------------------------------ the one backup
+def test_bellman_model_q_matches_the_definition():
+    mdp = random_mdp(3, S=6, A=3)
+    mdp = TabularMDP(mdp.P, mdp.R, 0.8, terminal=[False] * 5 + [True])
+    V = np.random.default_rng(0).normal(size=6)
+    want = mdp.R + 0.8 * np.einsum("sat,t->sa", mdp.P, V)
+    want[5] = 0.0
+    model = BellmanModel.from_mdp(mdp)
+    np.testing.assert_allclose(model.q(V), want, atol=1e-12)
+    new, Q = model.optimality_backup(V)
+    np.testing.assert_allclose(Q, want, atol=1e-12)
+    np.testing.assert_allclose(new, want.max(axis=1), atol=1e-12)
+    np.testing.assert_allclose(q_from_v(mdp, V), want, atol=1e-12)
+
+
+def test_bellman_model_cs229_layout_and_state_rewards():
+    """transition_probs[s, s', a] with R(s): the chapter 7 learner's model."""
+    rng = np.random.default_rng(1)
+    S, A, gamma = 7, 2, 0.95
+    P = rng.random((S, A, S))
+    P /= P.sum(axis=2, keepdims=True)
+    R_state = rng.normal(size=S)
+    P_ssa = np.ascontiguousarray(P.transpose(0, 2, 1))
+    model = BellmanModel.from_arrays(P_ssa, R_state, gamma, p_layout="ss'a")
+    same = BellmanModel.from_arrays(P, np.repeat(R_state[:, None], A, 1), gamma)
+    V = rng.normal(size=S)
+    np.testing.assert_allclose(model.q(V), same.q(V), atol=1e-12)
+    # the handout's update: V(s) = R(s) + gamma * max_a sum_s' P(s, s', a) V(s')
+    want = R_state + gamma * np.max(np.einsum("sta,t->sa", P_ssa, V), axis=1)
+    np.testing.assert_allclose(model.optimality_backup(V)[0], want, atol=1e-12)
+    V1, sweeps, ok, deltas, _ = optimality_sweeps(model, V, 1e-10, 10_000)
+    assert ok and sweeps == deltas.size and deltas[-1] < 1e-10
+    np.testing.assert_allclose(model.optimality_backup(V1)[0], V1, atol=1e-9)
+    assert P_ssa.flags.writeable  # the caller's arrays are not touched
+
+
+def test_optimality_sweeps_is_value_iteration():
+    mdp = random_mdp(5)
+    res = value_iteration(mdp, tol=1e-9, record=True)
+    V, sweeps, ok, deltas, hist = optimality_sweeps(
+        BellmanModel.from_mdp(mdp), np.zeros(5), 1e-9, 100_000, record=True
+    )
+    assert (sweeps, ok) == (res.iterations, res.converged)
+    np.testing.assert_array_equal(V, res.V)
+    np.testing.assert_array_equal(deltas, res.deltas)
+    np.testing.assert_array_equal(hist, res.history)
+
+
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda: BellmanModel.from_arrays(np.ones((2, 2)), [0, 0], 0.9), "P must be"),
+        (
+            lambda: BellmanModel.from_arrays(np.ones((2, 1, 3)), [0, 0], 0.9),
+            "P must hold",
+        ),
+        (
+            lambda: BellmanModel.from_arrays(np.ones((2, 1, 2)), [0, 0, 0], 0.9),
+            "R must have shape",
+        ),
+        (lambda: BellmanModel.from_arrays(np.ones((2, 1, 2)), [0, 0], 1.5), "gamma"),
+        (
+            lambda: BellmanModel.from_arrays(
+                np.ones((2, 1, 2)), [0, 0], 0.5, p_layout="as's"
+            ),
+            "p_layout",
+        ),
+        (
+            lambda: optimality_sweeps(
+                BellmanModel.from_arrays(np.ones((2, 1, 2)), [0, 0], 0.5), [0], 1, 1
+            ),
+            "V0 must have shape",
+        ),
+        (lambda: optimality_sweeps("model", [0], 1, 1), "model must be a BellmanModel"),
+    ],
+)
+def test_bellman_model_bad_input(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()

@@ -22,10 +22,10 @@ Two layers:
   :func:`update_mdp_transition_probs_reward`, :func:`update_mdp_value`, and the
   assignment's main loop :func:`cs229_main_loop` that runs any five such functions
   (the chapter's exercises plug into it);
-* :func:`run_cs229`, the same learner made fast: counts batched per trial, the greedy
-  action of every box tabulated once per fall. With the same seed it makes exactly the
-  same random draws and the same decisions as :func:`cs229_main_loop` run on this
-  module's interface functions (a test checks it).
+* :func:`run_cs229`, the same loop run on faster versions of this module's own
+  functions (counts batched per trial, the greedy action of every box tabulated once
+  per fall). The loop itself is written once, in :func:`_learn`; with the same seed
+  both make exactly the same random draws and decisions (a test checks it).
 
 Value iteration here is *synchronous* (every state backed up from the previous sweep),
 as in :func:`rlbook.dp.value_iteration`; the assignment's sample solution updates ``V``
@@ -42,13 +42,28 @@ from typing import Any
 
 import numpy as np
 
-from rlbook.envs.cartpole import FAILURE_STATE, NUM_STATES, CartPolePhysics, discretize
+from rlbook._validate import (
+    check_array,
+    check_index,
+    check_int,
+    check_number,
+    check_rng,
+    check_seed,
+)
+from rlbook.dp import BellmanModel, optimality_sweeps
+from rlbook.envs.cartpole import (
+    CS229_BINS,
+    CartPolePhysics,
+    StateBins,
+    discretize,
+)
 from rlbook.stats import moving_average
 
 __all__ = [
     "CS229Config",
     "CS229Result",
     "TIE_TOLERANCE",
+    "action_table",
     "choose_action",
     "cs229_main_loop",
     "flattened_at",
@@ -59,7 +74,6 @@ __all__ = [
     "update_mdp_transition_counts_reward_counts",
     "update_mdp_transition_probs_reward",
     "update_mdp_value",
-    "value_iteration_sweeps",
 ]
 
 #: Expected next values closer than this count as a tie: values that are equal in
@@ -105,6 +119,9 @@ class CS229Config:
         controller that never fails would otherwise run forever).
     physics : CartPolePhysics
         The simulated system.
+    bins : StateBins
+        The boxes the learner sees (CS229's 163 by default); the model has
+        ``bins.num_states`` states.
     """
 
     gamma: float = 0.995
@@ -117,32 +134,35 @@ class CS229Config:
     max_steps: int = 5_000_000
     physics: CartPolePhysics = field(default_factory=CartPolePhysics)
 
+    bins: StateBins = CS229_BINS
+
     def __post_init__(self) -> None:
-        if not (0.0 <= self.gamma < 1.0):
-            raise ValueError(f"gamma must be in [0, 1), got {self.gamma!r}")
-        if not (self.tolerance > 0):
-            raise ValueError(f"tolerance must be positive, got {self.tolerance!r}")
-        for name in (
-            "no_learning_threshold",
-            "max_failures",
-            "max_vi_iter",
-            "max_steps",
-        ):
-            value = getattr(self, name)
-            if not isinstance(value, (int, np.integer)) or value < 1:
-                raise ValueError(f"{name} must be a positive integer, got {value!r}")
-        if not (0.0 <= self.reset_x_range <= 2.4):
-            raise ValueError(
-                f"reset_x_range must be in [0, 2.4], got {self.reset_x_range!r}"
-            )
-        if not (self.initial_value_scale >= 0):
-            raise ValueError(
-                f"initial_value_scale must be >= 0, got {self.initial_value_scale!r}"
-            )
-        if not isinstance(self.physics, CartPolePhysics):
-            raise ValueError(
-                f"physics must be a CartPolePhysics, got {type(self.physics).__name__}"
-            )
+        gamma = check_number(self.gamma, "gamma", low=0, high=1)
+        if gamma == 1.0:
+            raise ValueError("gamma must be < 1 (no state is terminal here), got 1")
+        numbers = {
+            "gamma": gamma,
+            "tolerance": check_number(
+                self.tolerance, "tolerance", low=0, open_low=True
+            ),
+            "reset_x_range": check_number(
+                self.reset_x_range, "reset_x_range", low=0, high=2.4
+            ),
+            "initial_value_scale": check_number(
+                self.initial_value_scale, "initial_value_scale", low=0
+            ),
+        }
+        for name in ("no_learning_threshold", "max_failures", "max_vi_iter"):
+            numbers[name] = check_int(getattr(self, name), name, low=1)
+        numbers["max_steps"] = check_int(self.max_steps, "max_steps", low=1)
+        for name, value in numbers.items():
+            object.__setattr__(self, name, value)
+        for name, kind in [("physics", CartPolePhysics), ("bins", StateBins)]:
+            if not isinstance(getattr(self, name), kind):
+                raise ValueError(
+                    f"{name} must be a {kind.__name__}, got "
+                    f"{type(getattr(self, name)).__name__}"
+                )
 
 
 def _config(params: dict[str, Any]) -> CS229Config:
@@ -238,15 +258,6 @@ class CS229Result:
 
 
 # ---------------------------------------------------------------- validation
-def _check_rng(rng: Any) -> np.random.Generator:
-    if not isinstance(rng, np.random.Generator):
-        raise ValueError(
-            f"rng must be a numpy Generator (np.random.default_rng(seed)), "
-            f"got {type(rng).__name__}"
-        )
-    return rng
-
-
 def _check_mdp_data(mdp_data: Any) -> int:
     if not isinstance(mdp_data, dict):
         raise ValueError(f"mdp_data must be a dict, got {type(mdp_data).__name__}")
@@ -254,18 +265,6 @@ def _check_mdp_data(mdp_data: Any) -> int:
     if missing:
         raise ValueError(f"mdp_data is missing key(s) {', '.join(missing)}")
     return int(mdp_data["num_states"])
-
-
-def _check_state(name: str, state: Any, n: int) -> int:
-    if not isinstance(state, (int, np.integer)) or not (0 <= state < n):
-        raise ValueError(f"{name} must be an integer in [0, {n - 1}], got {state!r}")
-    return int(state)
-
-
-def _check_action(action: Any) -> int:
-    if not isinstance(action, (int, np.integer)) or action not in (0, 1):
-        raise ValueError(f"action must be 0 or 1, got {action!r}")
-    return int(action)
 
 
 # -------------------------------------------------- the assignment interface
@@ -297,10 +296,9 @@ def initialize_mdp_data(
     >>> d["transition_probs"][0, :, 1], d["value"].round(3)
     (array([0.33333333, 0.33333333, 0.33333333]), array([0.064, 0.027, 0.004]))
     """
-    if not isinstance(num_states, (int, np.integer)) or num_states < 1:
-        raise ValueError(f"num_states must be a positive integer, got {num_states!r}")
-    rng = _check_rng(rng)
-    n = int(num_states)
+    n = check_int(num_states, "num_states", low=1)
+    rng = check_rng(rng)
+    value_scale = check_number(value_scale, "value_scale", low=0)
     return {
         "transition_counts": np.zeros((n, n, 2)),
         "transition_probs": np.full((n, n, 2), 1.0 / n),
@@ -355,6 +353,10 @@ def choose_action(
         If ``mdp_data`` is not a complete model dict, ``state`` is not an integer
         in range, or ``rng`` is not a numpy Generator.
 
+    See Also
+    --------
+    action_table : the same choice for every state at once.
+
     Examples
     --------
     >>> d = initialize_mdp_data(3, np.random.default_rng(0))
@@ -364,8 +366,8 @@ def choose_action(
     1
     """
     n = _check_mdp_data(mdp_data)
-    state = _check_state("state", state, n)
-    rng = _check_rng(rng)
+    state = check_index(state, n, "state")
+    rng = check_rng(rng)
     P, V = mdp_data["transition_probs"], mdp_data["value"]
     q0 = P[state, :, 0] @ V
     q1 = P[state, :, 1] @ V
@@ -393,10 +395,10 @@ def update_mdp_transition_counts_reward_counts(
     (np.float64(1.0), [1.0, 1.0])
     """
     n = _check_mdp_data(mdp_data)
-    state = _check_state("state", state, n)
-    new_state = _check_state("new_state", new_state, n)
-    action = _check_action(action)
-    if reward not in (-1, 0):
+    state = check_index(state, n, "state")
+    new_state = check_index(new_state, n, "new_state")
+    action = check_index(action, 2, "action")
+    if isinstance(reward, (bool, np.bool_)) or reward not in (-1, 0):
         raise ValueError(f"reward must be -1 or 0, got {reward!r}")
     mdp_data["transition_counts"][state, new_state, action] += 1
     mdp_data["reward_counts"][new_state, 1] += 1
@@ -428,57 +430,15 @@ def update_mdp_transition_probs_reward(mdp_data: dict[str, Any]) -> None:
     """
     _check_mdp_data(mdp_data)
     counts = mdp_data["transition_counts"]
-    totals = counts.sum(axis=1)  # N(s, a), shape (S, A)
-    np.divide(
-        counts,
-        totals[:, None, :],
-        out=mdp_data["transition_probs"],
-        where=totals[:, None, :] > 0,
-    )
+    # N(s, a) = sum_s' N(s, s', a), shape (S, A); a product with ones is the fast
+    # way to sum over the middle axis (and exact: the counts are integers).
+    totals = np.ones(counts.shape[1]) @ counts
+    s, a = np.nonzero(totals)  # the tried pairs
+    mdp_data["transition_probs"][s, :, a] = counts[s, :, a] / totals[s, a, None]
     reward_counts = mdp_data["reward_counts"]
     visited = reward_counts[:, 1] > 0
     # Column 0 counts -1 rewards, so the mean reward is minus their fraction.
     mdp_data["reward"][visited] = -reward_counts[visited, 0] / reward_counts[visited, 1]
-
-
-def value_iteration_sweeps(
-    P_a: np.ndarray,
-    R: np.ndarray,
-    V: np.ndarray,
-    gamma: float,
-    tolerance: float,
-    max_iter: int = 100_000,
-) -> tuple[np.ndarray, int, bool]:
-    """Synchronous value iteration on a model stored action-first.
-
-    Repeats ``V <- R + gamma * max_a P_a[a] @ V`` (all states from the previous
-    sweep's values) until a sweep changes no value by ``tolerance`` or more.
-
-    Parameters
-    ----------
-    P_a : ndarray, shape (A, S, S)
-        ``P_a[a, s, s_next]``; one contiguous matrix per action.
-    R : ndarray, shape (S,)
-        State rewards.
-    V : ndarray, shape (S,)
-        Warm start (not modified).
-    gamma, tolerance : float
-    max_iter : int
-
-    Returns
-    -------
-    (V, sweeps, converged)
-        ``sweeps`` counts every sweep made, including the final one whose change was
-        below ``tolerance``, like :func:`rlbook.dp.value_iteration`'s
-        ``iterations``: 1 means the warm start was already within tolerance.
-    """
-    for sweep in range(1, max_iter + 1):
-        new = R + gamma * (P_a @ V).max(axis=0)
-        delta = np.abs(new - V).max()
-        V = new
-        if delta < tolerance:
-            return V, sweep, True
-    return V, max_iter, False
 
 
 def _check_finite(mdp_data: dict[str, Any]) -> None:
@@ -503,23 +463,29 @@ def _check_finite(mdp_data: dict[str, Any]) -> None:
 def _value_iteration_on(
     mdp_data: dict[str, Any], tolerance: float, gamma: float, max_iter: int
 ) -> tuple[int, bool]:
-    """Validate, run synchronous value iteration in place; (sweeps, converged)."""
+    """Validate, then run synchronous value iteration in place: one
+    :class:`rlbook.dp.BellmanModel` of the estimated MDP (gamma and the assignment's
+    ``[s, s', a]`` layout folded in once) and :func:`rlbook.dp.optimality_sweeps`.
+    Returns ``(sweeps, converged)``."""
     n = _check_mdp_data(mdp_data)
-    if not (tolerance > 0):
-        raise ValueError(f"tolerance must be positive, got {tolerance!r}")
-    if not (0.0 <= gamma < 1.0):
-        raise ValueError(f"gamma must be in [0, 1), got {gamma!r}")
-    if not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
-        raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
-    P = mdp_data["transition_probs"]
-    if P.shape != (n, n, 2):
+    tolerance = check_number(tolerance, "tolerance", low=0, open_low=True)
+    gamma = check_number(gamma, "gamma", low=0, high=1)
+    if gamma == 1.0:
         raise ValueError(
-            f"transition_probs must have shape ({n}, {n}, 2), got {P.shape}"
+            "gamma must be < 1: with no terminal state the values need not converge"
+        )
+    max_iter = check_int(max_iter, "max_iter", low=1)
+    if np.shape(mdp_data["transition_probs"]) != (n, n, 2):
+        raise ValueError(
+            f"transition_probs must have shape ({n}, {n}, 2), "
+            f"got {np.shape(mdp_data['transition_probs'])}"
         )
     _check_finite(mdp_data)
-    P_a = np.ascontiguousarray(P.transpose(2, 0, 1))
-    V, sweeps, converged = value_iteration_sweeps(
-        P_a, mdp_data["reward"], mdp_data["value"], gamma, tolerance, max_iter
+    model = BellmanModel.from_arrays(
+        mdp_data["transition_probs"], mdp_data["reward"], gamma, p_layout="ss'a"
+    )
+    V, sweeps, converged, _, _ = optimality_sweeps(
+        model, mdp_data["value"], tolerance, max_iter
     )
     mdp_data["value"][:] = V
     return sweeps, converged
@@ -594,6 +560,81 @@ def update_mdp_value(
 
 
 # ------------------------------------------------------------ the main loop
+#: What re-planning after a fall reports: (converged in one sweep, sweeps made or
+#: None when unknown, reached the tolerance or None when unknown).
+_Plan = tuple[bool, "int | None", "bool | None"]
+
+
+def _learn(
+    seed: int,
+    cfg: CS229Config,
+    rng: np.random.Generator,
+    mdp_data: dict[str, Any],
+    choose: Callable[..., int],
+    update_counts: Callable[..., None],
+    update_model: Callable[..., None],
+    replan: Callable[[dict[str, Any]], _Plan],
+) -> CS229Result:
+    """The CS229 simulation loop, written once for :func:`cs229_main_loop` and
+    :func:`run_cs229` (which differ only in the functions they pass).
+
+    Per step: choose an action, simulate, discretize, reward -1 iff the new box is
+    the failure box, count. On a fall: re-estimate the model, re-plan (value
+    iteration), count one-sweep convergences, record the trial's length and restart
+    the cart at ``x ~ U(-reset_x_range, reset_x_range)``.
+    """
+    step, bins = cfg.physics.step, cfg.bins
+    failure = bins.failure_state
+    log: dict[str, list] = {"steps": [], "one_sweep": [], "sweeps": [], "vi_ok": []}
+    state_tuple = (0.0, 0.0, 0.0, 0.0)
+    state = discretize(state_tuple, bins)
+    time = start = consecutive = 0
+    while consecutive < cfg.no_learning_threshold and time < cfg.max_steps:
+        action = choose(state, mdp_data, rng)
+        state_tuple = step(state_tuple, action)
+        time += 1
+        new_state = discretize(state_tuple, bins)
+        reward = -1 if new_state == failure else 0
+        update_counts(mdp_data, state, action, new_state, reward)
+        if new_state != failure:
+            state = new_state
+            continue
+        # The pole fell: re-estimate the model and re-plan.
+        update_model(mdp_data)
+        one_sweep, sweeps, vi_ok = replan(mdp_data)
+        consecutive = consecutive + 1 if one_sweep else 0
+        for key, value in zip(
+            log, (time - start, one_sweep, sweeps, vi_ok), strict=True
+        ):
+            log[key].append(value)
+        start = time
+        if len(log["steps"]) >= cfg.max_failures:
+            break
+        x = -cfg.reset_x_range + rng.random() * 2 * cfg.reset_x_range
+        state_tuple = (x, 0.0, 0.0, 0.0)
+        state = discretize(state_tuple, bins)
+    return _result(seed, cfg, mdp_data, log, time, consecutive)
+
+
+def _result(seed, cfg, mdp_data, log, time, consecutive) -> CS229Result:
+    recorded = all(v is not None for v in log["sweeps"])
+    return CS229Result(
+        seed=int(seed),
+        config=cfg,
+        steps_to_failure=np.array(log["steps"], dtype=np.int64),
+        converged=consecutive >= cfg.no_learning_threshold,
+        one_sweep=np.array(log["one_sweep"], dtype=bool),
+        vi_sweeps=np.array(log["sweeps"], dtype=np.int64) if recorded else None,
+        vi_converged=np.array(log["vi_ok"], dtype=bool) if recorded else None,
+        total_steps=int(time),
+        transition_counts=mdp_data["transition_counts"],
+        transition_probs=mdp_data["transition_probs"],
+        reward_counts=mdp_data["reward_counts"],
+        reward=mdp_data["reward"],
+        value=mdp_data["value"],
+    )
+
+
 def cs229_main_loop(
     seed: int = 0,
     *,
@@ -625,10 +666,11 @@ def cs229_main_loop(
     Raises
     ------
     ValueError
-        For an unknown or invalid parameter, or ``initial_value_scale`` /
-        ``max_vi_iter`` changed together with a custom function that cannot take
-        them.
+        For an invalid ``seed``, an unknown or invalid parameter, or
+        ``initial_value_scale`` / ``max_vi_iter`` changed together with a custom
+        function that cannot take them.
     """
+    seed = check_seed(seed)
     cfg = _config(params)
     default = CS229Config()
     for name, fn, ours in [
@@ -641,88 +683,122 @@ def cs229_main_loop(
                 f"custom function leave it at {getattr(default, name)!r}"
             )
     rng = np.random.default_rng(seed)
+    n = cfg.bins.num_states
     if initialize is initialize_mdp_data:
-        mdp_data = initialize(NUM_STATES, rng, value_scale=cfg.initial_value_scale)
+        mdp_data = initialize(n, rng, value_scale=cfg.initial_value_scale)
     else:
-        mdp_data = initialize(NUM_STATES, rng)
-    record = update_value is update_mdp_value
-    sweeps: list[int] | None = [] if record else None
-    vi_ok: list[bool] | None = [] if record else None
-    phys = cfg.physics
-    state_tuple = (0.0, 0.0, 0.0, 0.0)
-    state = discretize(state_tuple)
-    time = start = 0
-    steps, one_sweep = [], []
-    consecutive = 0
-    while consecutive < cfg.no_learning_threshold and time < cfg.max_steps:
-        action = choose(state, mdp_data, rng)
-        state_tuple = phys.step(state_tuple, action)
-        time += 1
-        new_state = discretize(state_tuple)
-        reward = -1 if new_state == FAILURE_STATE else 0
-        update_counts(mdp_data, state, action, new_state, reward)
-        if new_state != FAILURE_STATE:
-            state = new_state
-            continue
-        update_model(mdp_data)
-        if record:
-            n_sweeps, ok = _value_iteration_on(
-                mdp_data, cfg.tolerance, cfg.gamma, cfg.max_vi_iter
-            )
-            sweeps.append(n_sweeps)
-            vi_ok.append(ok)
-            converged_once = ok and n_sweeps == 1
-        else:
-            converged_once = bool(update_value(mdp_data, cfg.tolerance, cfg.gamma))
-        consecutive = consecutive + 1 if converged_once else 0
-        one_sweep.append(converged_once)
-        steps.append(time - start)
-        start = time
-        if len(steps) >= cfg.max_failures:
-            break
-        x = -cfg.reset_x_range + rng.random() * 2 * cfg.reset_x_range
-        state_tuple = (x, 0.0, 0.0, 0.0)
-        state = discretize(state_tuple)
-    return _result(
-        seed, cfg, mdp_data, steps, one_sweep, sweeps, vi_ok, time, consecutive
-    )
+        mdp_data = initialize(n, rng)
+
+    def replan(data: dict[str, Any]) -> _Plan:
+        if update_value is not update_mdp_value:  # a student's: only the flag
+            return bool(update_value(data, cfg.tolerance, cfg.gamma)), None, None
+        sweeps, ok = _value_iteration_on(
+            data, cfg.tolerance, cfg.gamma, cfg.max_vi_iter
+        )
+        return ok and sweeps == 1, sweeps, ok
+
+    return _learn(seed, cfg, rng, mdp_data, choose, update_counts, update_model, replan)
 
 
-def _result(seed, cfg, mdp_data, steps, one_sweep, sweeps, vi_ok, time, consecutive):
-    return CS229Result(
-        seed=int(seed),
-        config=cfg,
-        steps_to_failure=np.array(steps, dtype=np.int64),
-        converged=consecutive >= cfg.no_learning_threshold,
-        one_sweep=np.array(one_sweep, dtype=bool),
-        vi_sweeps=None if sweeps is None else np.array(sweeps, dtype=np.int64),
-        vi_converged=None if vi_ok is None else np.array(vi_ok, dtype=bool),
-        total_steps=int(time),
-        transition_counts=mdp_data["transition_counts"],
-        transition_probs=mdp_data["transition_probs"],
-        reward_counts=mdp_data["reward_counts"],
-        reward=mdp_data["reward"],
-        value=mdp_data["value"],
-    )
+def action_table(transition_probs: Any, value: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The greedy action of every state at once, as :func:`choose_action` picks it.
 
+    Parameters
+    ----------
+    transition_probs : array_like, shape (S, S, 2)
+        ``P[s, s_next, a]`` (the assignment's layout).
+    value : array_like, shape (S,)
 
-def _action_table(P_a: np.ndarray, V: np.ndarray) -> tuple[list[int], list[bool]]:
-    """Greedy action and tie flag of every state, as Python lists."""
-    q = P_a @ V  # (A, S): expected next value of each action
+    Returns
+    -------
+    (greedy, tie)
+        ``greedy[s]`` is 0 if ``sum_s' P(s'|s,0) V(s')`` is the larger, else 1;
+        ``tie[s]`` is True where the two are within :data:`TIE_TOLERANCE` (there
+        :func:`choose_action` draws the action at random).
+
+    Examples
+    --------
+    >>> d = initialize_mdp_data(3, np.random.default_rng(0))
+    >>> d["transition_probs"][0, :, 1] = [0.0, 0.0, 1.0]
+    >>> greedy, tie = action_table(d["transition_probs"], [0.0, 0.0, 1.0])
+    >>> greedy.tolist(), tie.tolist()
+    ([1, 1, 1], [False, True, True])
+    """
+    P = check_array(transition_probs, "transition_probs", ndim=3)
+    n = P.shape[0]
+    if P.shape != (n, n, 2):
+        raise ValueError(f"transition_probs must have shape (S, S, 2), got {P.shape}")
+    V = check_array(value, "value", shape=(n,))
+    q = np.ascontiguousarray(P.transpose(2, 0, 1)) @ V  # (A, S): q[a, s]
+    greedy = np.where(q[0] > q[1], 0, 1)  # choose_action's `0 if q0 > q1 else 1`
     tie = np.abs(q[0] - q[1]) <= TIE_TOLERANCE
-    return (q[1] > q[0]).astype(int).tolist(), tie.tolist()
+    return greedy, tie
+
+
+class _Fast:
+    """This module's five functions specialised for one long run.
+
+    They keep the same draws and decisions: ``choose`` reads the greedy action of
+    every box, tabulated once per fall (a tie draws with :func:`sample_random_action`
+    as :func:`choose_action` does); ``update_counts`` only notes the transition; the
+    fall folds a whole trial's notes into the counts with one ``bincount`` before the
+    usual :func:`update_mdp_transition_probs_reward`.
+    """
+
+    def __init__(self, cfg: CS229Config, rng: np.random.Generator) -> None:
+        n = cfg.bins.num_states
+        self.cfg, self.n = cfg, n
+        self.mdp_data = initialize_mdp_data(n, rng, value_scale=cfg.initial_value_scale)
+        greedy, tie = action_table(
+            self.mdp_data["transition_probs"], self.mdp_data["value"]
+        )
+        self.greedy, self.tie = greedy.tolist(), tie.tolist()
+        self.flat: list[int] = []  # (s * S + s_next) * 2 + a per transition
+        self.failed: list[int] = []  # new states of the -1 rewards
+
+    def choose(self, state: int, mdp_data: dict, rng: np.random.Generator) -> int:
+        return sample_random_action(rng) if self.tie[state] else self.greedy[state]
+
+    def update_counts(self, mdp_data, state, action, new_state, reward) -> None:
+        self.flat.append((state * self.n + new_state) * 2 + action)
+        if reward == -1:
+            self.failed.append(new_state)
+
+    def update_model(self, mdp_data: dict[str, Any]) -> None:
+        n, idx = self.n, np.array(self.flat, dtype=np.int64)
+        mdp_data["transition_counts"] += np.bincount(idx, minlength=n * n * 2).reshape(
+            n, n, 2
+        )
+        reward_counts = mdp_data["reward_counts"]
+        reward_counts[:, 1] += np.bincount((idx // 2) % n, minlength=n)
+        reward_counts[:, 0] += np.bincount(self.failed, minlength=n)
+        self.flat, self.failed = [], []
+        update_mdp_transition_probs_reward(mdp_data)
+
+    def replan(self, mdp_data: dict[str, Any]) -> _Plan:
+        cfg = self.cfg
+        sweeps, ok = _value_iteration_on(
+            mdp_data, cfg.tolerance, cfg.gamma, cfg.max_vi_iter
+        )
+        greedy, tie = action_table(mdp_data["transition_probs"], mdp_data["value"])
+        self.greedy, self.tie = greedy.tolist(), tie.tolist()
+        return ok and sweeps == 1, sweeps, ok
 
 
 def run_cs229(seed: int = 0, **params: Any) -> CS229Result:
     """Run the CS229 learner to its stopping rule (fast version).
 
+    The loop of :func:`cs229_main_loop` with this module's functions, specialised
+    for speed; the result is the same, draw for draw.
+
     Parameters
     ----------
     seed : int
         Seeds the one ``np.random.default_rng`` that draws the initial values, the
-        tie-breaking actions and the restart positions.
+        tie-breaking actions and the restart positions (an int >= 0).
     **params
-        Override :class:`CS229Config` fields, e.g. ``tolerance=0.001``.
+        Override :class:`CS229Config` fields, e.g. ``tolerance=0.001`` or
+        ``bins=StateBins(x=(-0.8, 0.8))``.
 
     Returns
     -------
@@ -733,7 +809,7 @@ def run_cs229(seed: int = 0, **params: Any) -> CS229Result:
     Raises
     ------
     ValueError
-        For an unknown or invalid parameter.
+        For an invalid ``seed`` or an unknown or invalid parameter.
 
     Examples
     --------
@@ -741,65 +817,19 @@ def run_cs229(seed: int = 0, **params: Any) -> CS229Result:
     >>> res.converged, res.num_failures < 500, res.vi_unconverged
     (True, True, 0)
     """
+    seed = check_seed(seed)
     cfg = _config(params)
     rng = np.random.default_rng(seed)
-    S = NUM_STATES
-    mdp_data = initialize_mdp_data(S, rng, value_scale=cfg.initial_value_scale)
-    counts = mdp_data["transition_counts"]
-    reward_counts = mdp_data["reward_counts"]
-    P_a = np.ascontiguousarray(mdp_data["transition_probs"].transpose(2, 0, 1))
-    greedy, tie = _action_table(P_a, mdp_data["value"])
-    step, random = cfg.physics.step, rng.random
-    state_tuple = (0.0, 0.0, 0.0, 0.0)
-    state = discretize(state_tuple)
-    time = start = 0
-    steps, one_sweep, sweeps, vi_ok = [], [], [], []
-    consecutive = 0
-    flat: list[int] = []  # (s * S + s_next) * 2 + a of this trial's transitions
-    while consecutive < cfg.no_learning_threshold and time < cfg.max_steps:
-        if tie[state]:
-            action = 0 if random() < 0.5 else 1
-        else:
-            action = greedy[state]
-        state_tuple = step(state_tuple, action)
-        time += 1
-        new_state = discretize(state_tuple)
-        flat.append((state * S + new_state) * 2 + action)
-        if new_state != FAILURE_STATE:
-            state = new_state
-            continue
-        # The pole fell: fold this trial's counts in, re-estimate, re-plan.
-        idx = np.array(flat)
-        flat = []
-        counts += np.bincount(idx, minlength=S * S * 2).reshape(S, S, 2)
-        reward_counts[:, 1] += np.bincount((idx // 2) % S, minlength=S)
-        reward_counts[FAILURE_STATE, 0] += 1  # the only -1 reward of the trial
-        update_mdp_transition_probs_reward(mdp_data)
-        P_a = np.ascontiguousarray(mdp_data["transition_probs"].transpose(2, 0, 1))
-        V, n_sweeps, ok = value_iteration_sweeps(
-            P_a,
-            mdp_data["reward"],
-            mdp_data["value"],
-            cfg.gamma,
-            cfg.tolerance,
-            cfg.max_vi_iter,
-        )
-        mdp_data["value"][:] = V
-        greedy, tie = _action_table(P_a, V)
-        once = ok and n_sweeps == 1
-        consecutive = consecutive + 1 if once else 0
-        one_sweep.append(once)
-        sweeps.append(n_sweeps)
-        vi_ok.append(ok)
-        steps.append(time - start)
-        start = time
-        if len(steps) >= cfg.max_failures:
-            break
-        x = -cfg.reset_x_range + random() * 2 * cfg.reset_x_range
-        state_tuple = (x, 0.0, 0.0, 0.0)
-        state = discretize(state_tuple)
-    return _result(
-        seed, cfg, mdp_data, steps, one_sweep, sweeps, vi_ok, time, consecutive
+    fast = _Fast(cfg, rng)
+    return _learn(
+        seed,
+        cfg,
+        rng,
+        fast.mdp_data,
+        fast.choose,
+        fast.update_counts,
+        fast.update_model,
+        fast.replan,
     )
 
 
@@ -812,22 +842,43 @@ def flattened_at(steps_to_failure: Any, window: int = 30, band: float = 0.5) -> 
     smallest ``k >= window`` such that ``|m_j - m_F| <= band`` for every ``j >= k``.
     ``band = 0.5`` in log units is a factor ``e^0.5 = 1.65`` in steps.
 
+    Parameters
+    ----------
+    steps_to_failure : array_like of int, shape (F,)
+        Steps of each trial, every one >= 1 (a trial lasts at least one step).
+    window : int
+        Trials in the moving average (>= 1, <= F).
+    band : float
+        Half-width of the band around the final level, in log units (>= 0).
+
     Returns
     -------
     int
         A 1-based trial number in ``window .. F``.
+
+    Raises
+    ------
+    ValueError
+        If a step count is below 1 (its log is not a number of steps), or
+        ``window`` or ``band`` is out of range.
 
     Examples
     --------
     >>> flattened_at([1] * 10 + [1000] * 40, window=5)
     15
     """
-    log_steps = np.log(np.asarray(steps_to_failure, dtype=float))
-    if log_steps.size < window:
+    steps = check_array(steps_to_failure, "steps_to_failure", ndim=1)
+    window = check_int(window, "window", low=1)
+    band = check_number(band, "band", low=0)
+    if steps.size and steps.min() < 1:
+        bad = int(np.argmax(steps < 1))
         raise ValueError(
-            f"need at least window = {window} trials, got {log_steps.size}"
+            f"steps_to_failure must be >= 1 (every trial lasts a step), got "
+            f"steps_to_failure[{bad}] = {steps[bad]:g}"
         )
-    m = moving_average(log_steps, window)
+    if steps.size < window:
+        raise ValueError(f"need at least window = {window} trials, got {steps.size}")
+    m = moving_average(np.log(steps), window)
     outside = np.flatnonzero(np.abs(m - m[-1]) > band)
     first_inside = 0 if outside.size == 0 else int(outside[-1]) + 1
     return first_inside + window
@@ -841,6 +892,7 @@ def greedy_rollout(
     start: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
     max_steps: int = 500,
     seed: int = 0,
+    bins: StateBins = CS229_BINS,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Run the greedy controller of a learned model from ``start`` (chapter 7's
     animation).
@@ -864,6 +916,8 @@ def greedy_rollout(
         Steps at most (>= 0).
     seed : int
         Seed of the tie-breaking generator.
+    bins : StateBins
+        The boxes the model was learned on (CS229's by default).
 
     Returns
     -------
@@ -879,27 +933,22 @@ def greedy_rollout(
         is not a non-negative integer.
     """
     physics = CartPolePhysics() if physics is None else physics
-    P = np.asarray(transition_probs, dtype=float)
-    V = np.asarray(value, dtype=float)
-    if P.shape != (NUM_STATES, NUM_STATES, 2) or V.shape != (NUM_STATES,):
-        raise ValueError(
-            f"transition_probs must have shape (163, 163, 2) and value (163,), got "
-            f"{P.shape} and {V.shape}"
-        )
-    if not isinstance(max_steps, (int, np.integer)) or max_steps < 0:
-        raise ValueError(f"max_steps must be a non-negative integer, got {max_steps!r}")
-    P_a = np.ascontiguousarray(P.transpose(2, 0, 1))
-    greedy, tie = _action_table(P_a, V)
+    n = bins.num_states
+    P = check_array(transition_probs, "transition_probs", shape=(n, n, 2))
+    V = check_array(value, "value", shape=(n,))
+    max_steps = check_int(max_steps, "max_steps", low=0)
+    seed = check_seed(seed)
+    greedy, tie = action_table(P, V)
     rng = np.random.default_rng(seed)
     state_tuple = tuple(float(v) for v in start)
     states, actions = [state_tuple], []
-    state = discretize(state_tuple)
+    state = discretize(state_tuple, bins)
     for _ in range(max_steps):
-        if state == FAILURE_STATE:
+        if state == bins.failure_state:
             break
-        action = sample_random_action(rng) if tie[state] else greedy[state]
+        action = sample_random_action(rng) if tie[state] else int(greedy[state])
         state_tuple = physics.step(state_tuple, action)
         states.append(state_tuple)
         actions.append(action)
-        state = discretize(state_tuple)
+        state = discretize(state_tuple, bins)
     return np.array(states), np.array(actions, dtype=np.int64)

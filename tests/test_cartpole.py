@@ -1,6 +1,7 @@
 """Tests of rlbook.envs.cartpole (physics, discretization, the Gymnasium env) and of
 its drawing functions in rlbook.plots.cartpole."""
 
+import base64
 import math
 import re
 
@@ -11,12 +12,14 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from rlbook.envs.cartpole import (
+    CS229_BINS,
     FAILURE_STATE,
     NUM_STATES,
     START_STATE,
     THETA_LIMIT,
     CartPolePhysics,
     CS229CartPoleEnv,
+    StateBins,
     discretize,
     state_bins,
 )
@@ -32,7 +35,7 @@ DEG = math.pi / 180
 
 
 # ------------------------------------------------------------------ physics
-def _by_hand(state, action, g=9.8, mc=1.0, mp=0.3, half=0.7, f=10.0, tau=0.02):
+def _by_hand(state, action, g=9.8, mc=1.0, mp=0.3, half=0.7, f=10.0, dt=0.02):
     """DESIGN section 7's equations, written independently with numpy."""
     x, xd, th, thd = state
     F = f if action == 1 else -f
@@ -42,7 +45,7 @@ def _by_hand(state, action, g=9.8, mc=1.0, mp=0.3, half=0.7, f=10.0, tau=0.02):
         half * (4 / 3 - mp * np.cos(th) ** 2 / m)
     )
     xacc = temp - mp * half * thacc * np.cos(th) / m
-    return np.array([x + tau * xd, xd + tau * xacc, th + tau * thd, thd + tau * thacc])
+    return np.array([x + dt * xd, xd + dt * xacc, th + dt * thd, thd + dt * thacc])
 
 
 def test_defaults_are_cs229():
@@ -53,7 +56,7 @@ def test_defaults_are_cs229():
         0.3,
         0.7,
     )
-    assert (p.force_magnitude, p.tau) == (10.0, 0.02)
+    assert (p.force_magnitude, p.dt) == (10.0, 0.02)
     assert p.total_mass == pytest.approx(1.3)
     assert p.mass_pole_length == pytest.approx(0.21)
 
@@ -164,7 +167,9 @@ def test_step_rejects_bad_state(bad):
         ({"mass_cart": -1.0}, "mass_cart"),
         ({"half_pole_length": 0.0}, "half_pole_length"),
         ({"length": -0.5}, "half_pole_length"),
-        ({"tau": 0.0}, "tau"),
+        ({"dt": 0.0}, "dt"),
+        ({"dt": float("inf")}, "dt"),
+        ({"gravity": True}, "gravity must be a number"),
         ({"gravity": float("nan")}, "gravity"),
         ({"force_magnitude": -1.0}, "force_magnitude"),
     ],
@@ -256,6 +261,51 @@ def test_discretize_rejects_bad_state(bad):
         discretize(bad)
 
 
+@pytest.mark.parametrize("index", range(4))
+def test_discretize_rejects_nan(index):
+    # A NaN state used to land in box 161, a valid box: the env then never ended.
+    state = [0.0, 0.0, 0.0, 0.0]
+    state[index] = float("nan")
+    with pytest.raises(ValueError, match="state must not contain NaN"):
+        discretize(state)
+    with pytest.raises(ValueError, match="NaN"):
+        state_bins(state)
+
+
+def test_default_bins_hold_the_cs229_edges_once():
+    b = CS229_BINS
+    assert b.x == (-1.5, 1.5) and b.x_dot == (-0.5, 0.5)
+    assert np.allclose(np.degrees(b.theta), [-6, -1, 0, 1, 6])
+    assert np.allclose(np.degrees(b.theta_dot), [-50, 50])
+    assert (b.shape, b.num_states, b.failure_state) == ((3, 3, 6, 3), 163, 162)
+
+
+def test_discretize_with_other_edges():
+    pole_c = StateBins(x=(-0.8, 0.8))  # Barto, Sutton & Anderson's pole.c
+    assert discretize((1.0, 0.0, 0.0, 0.0)) == 85
+    assert discretize((1.0, 0.0, 0.0, 0.0), pole_c) == 86
+    assert discretize((2.5, 0.0, 0.0, 0.0), pole_c) == 162
+    finer = StateBins(theta=(0.0,))  # 2 angle bins: 3 * 3 * 2 * 3 = 54 boxes
+    assert finer.num_states == 55
+    assert discretize((0.0, 0.0, -0.01, 0.0), finer) == 1 + 3 * 1 + 9 * 0 + 18 * 1
+    assert discretize((0.0, 0.0, 0.3, 0.0), finer) == 54  # fallen
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"x": (1.5, -1.5)}, "x edges must increase"),
+        ({"x": (-3.0, 1.5)}, "inside"),
+        ({"theta": (float("nan"),)}, "theta edge must be a finite"),
+        ({"x_dot": 0.5}, "x_dot must be a sequence"),
+        ({"x_limit": 0.0}, "x_limit"),
+    ],
+)
+def test_bins_reject_bad_edges(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        StateBins(**kwargs)
+
+
 def test_state_bins_rejects_failed_state():
     with pytest.raises(ValueError, match="has failed"):
         state_bins((3.0, 0.0, 0.0, 0.0))
@@ -330,6 +380,12 @@ def test_env_rejects_bad_arguments(kwargs, match):
         CS229CartPoleEnv(**kwargs)
 
 
+@pytest.mark.parametrize("x", [float("nan"), 3.0, "0.5", None])
+def test_env_reset_rejects_bad_start(x):
+    with pytest.raises(ValueError, match=r'options\["x"\] must be'):
+        CS229CartPoleEnv().reset(seed=0, options={"x": x})
+
+
 def test_env_step_errors():
     env = CS229CartPoleEnv()
     with pytest.raises(RuntimeError, match="reset"):
@@ -373,6 +429,13 @@ def test_animation_html_is_deterministic_and_self_contained():
     second = animation_html(animate_trajectory(states, every=10))
     assert first == second
     assert first.count("data:image/png;base64") == 4  # frames 0, 10, 20, 30
+    # no "Software: Matplotlib version ..." chunk: the HTML is the same on every
+    # matplotlib release that draws the same pixels
+    for frame in re.findall(r"base64,(.*?)\"", first, re.S):
+        raw = base64.b64decode(re.sub(r"[^A-Za-z0-9+/=]", "", frame.replace("\\n", "")))
+        assert raw.startswith(b"\x89PNG") and b"Software" not in raw
+    clocked = animation_html(animate_trajectory(states, every=10, clock=True))
+    assert clocked != first and clocked.count("data:image/png;base64") == 4
     # self-contained: no link, script or stylesheet to fetch (the stock template
     # loads Font Awesome from a CDN for its button icons)
     assert "http" not in first and "<link" not in first and "fa fa-" not in first

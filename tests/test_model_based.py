@@ -4,11 +4,18 @@ import numpy as np
 import pytest
 
 from rlbook.dp import value_iteration
-from rlbook.envs.cartpole import FAILURE_STATE, NUM_STATES, CartPolePhysics, discretize
+from rlbook.envs.cartpole import (
+    FAILURE_STATE,
+    NUM_STATES,
+    CartPolePhysics,
+    StateBins,
+    discretize,
+)
 from rlbook.mdp import TabularMDP
 from rlbook.model_based import (
     TIE_TOLERANCE,
     CS229Config,
+    action_table,
     choose_action,
     cs229_main_loop,
     flattened_at,
@@ -18,7 +25,6 @@ from rlbook.model_based import (
     update_mdp_transition_counts_reward_counts,
     update_mdp_transition_probs_reward,
     update_mdp_value,
-    value_iteration_sweeps,
 )
 from rlbook.stats import moving_average
 
@@ -87,9 +93,12 @@ def test_counts_by_hand():
 @pytest.mark.parametrize(
     ("args", "match"),
     [
-        ((4, 0, 1, 0), "state must be an integer"),
-        ((0, 2, 1, 0), "action must be 0 or 1"),
-        ((0, 0, -1, 0), "new_state must be an integer"),
+        ((4, 0, 1, 0), r"state = 4 is out of range \[0, 3\]"),
+        ((0, 2, 1, 0), r"action = 2 is out of range \[0, 1\]"),
+        ((0, 0, -1, 0), r"new_state = -1 is out of range"),
+        ((0.5, 0, 1, 0), "state must be an integer"),
+        ((0, True, 1, 0), "action must be an integer"),
+        ((0, 0, 1, True), "reward must be -1 or 0"),
         ((0, 0, 1, 1), "reward must be -1 or 0"),
     ],
 )
@@ -160,24 +169,17 @@ def _random_model(seed, n=8):
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 @pytest.mark.parametrize(("gamma", "tol"), [(0.9, 1e-6), (0.995, 0.01)])
-def test_lean_vi_equals_rlbook_dp(seed, gamma, tol):
+def test_update_value_equals_rlbook_dp(seed, gamma, tol):
     data = _random_model(seed)
     n = data["num_states"]
     P = data["transition_probs"].transpose(0, 2, 1)  # P[s, a, s']
     R = np.repeat(data["reward"][:, None], 2, axis=1)  # R[s, a] = R(s)
     mdp = TabularMDP(P, R, gamma)
     expected = value_iteration(mdp, tol=tol, V0=data["value"])
-    V, sweeps, converged = value_iteration_sweeps(
-        np.ascontiguousarray(data["transition_probs"].transpose(2, 0, 1)),
-        data["reward"],
-        data["value"],
-        gamma,
-        tol,
-    )
-    assert converged and expected.converged
-    assert sweeps == expected.iterations > 1
-    np.testing.assert_allclose(V, expected.V, rtol=0, atol=1e-12)
-    assert V.shape == (n,)
+    one_sweep = update_mdp_value(data, tol, gamma)
+    assert expected.converged and expected.iterations > 1 and not one_sweep
+    np.testing.assert_allclose(data["value"], expected.V, rtol=0, atol=1e-12)
+    assert data["value"].shape == (n,)
 
 
 def test_update_value_writes_values_and_flags_one_sweep():
@@ -232,7 +234,15 @@ def test_update_value_out_of_sweeps_returns_false():
 
 @pytest.mark.parametrize(
     ("tol", "gamma", "match"),
-    [(0.0, 0.9, "tolerance"), (0.01, 1.0, "gamma"), (0.01, -0.1, "gamma")],
+    [
+        (0.0, 0.9, "tolerance"),
+        (np.inf, 0.9, "tolerance must be a finite number"),
+        (None, 0.9, "tolerance must be a number"),
+        (0.01, 1.0, "gamma"),
+        (0.01, 1.5, "gamma must be >= 0 and <= 1, got 1.5"),
+        (0.01, -0.1, "gamma"),
+        (0.01, "x", "gamma must be a number"),
+    ],
 )
 def test_update_value_errors(tol, gamma, match):
     with pytest.raises(ValueError, match=match):
@@ -268,7 +278,7 @@ def test_choose_action_on_nan_values_always_pushes_right():
 
 def test_choose_action_errors():
     data = initialize_mdp_data(3, np.random.default_rng(0))
-    with pytest.raises(ValueError, match="state must be an integer"):
+    with pytest.raises(ValueError, match="state = 3 is out of range"):
         choose_action(3, data, np.random.default_rng(0))
     with pytest.raises(ValueError, match="rng must be a numpy Generator"):
         choose_action(0, data, None)
@@ -414,6 +424,12 @@ def test_config_defaults_are_cs229():
         ({"no_learning_threshold": 2.5}, "no_learning_threshold"),
         ({"reset_x_range": 3.0}, "reset_x_range"),
         ({"physics": None}, "physics"),
+        ({"bins": (-0.8, 0.8)}, "bins must be a StateBins"),
+        ({"tolerance": np.inf}, "tolerance must be a finite number"),
+        ({"gamma": "x"}, "gamma must be a number, got 'x'"),
+        ({"initial_value_scale": np.inf}, "initial_value_scale must be a finite"),
+        ({"initial_value_scale": np.nan}, "initial_value_scale must be a finite"),
+        ({"max_vi_iter": True}, "max_vi_iter must be an integer"),
     ],
 )
 def test_run_errors(params, match):
@@ -482,3 +498,90 @@ def test_update_value_rejects_bad_shape():
     data["transition_probs"] = data["transition_probs"][:, :, :1]
     with pytest.raises(ValueError, match="transition_probs must have shape"):
         update_mdp_value(data, 0.01, 0.9)
+
+
+@pytest.mark.parametrize(
+    ("params", "match"),
+    [
+        ({"tolerance": np.inf}, "tolerance must be a finite number, got inf"),
+        ({"gamma": "x"}, "gamma must be a number, got 'x'"),
+        ({"gamma": 1.5}, "gamma must be >= 0 and <= 1"),
+    ],
+)
+def test_config_errors_name_the_field(params, match):
+    with pytest.raises(ValueError, match=match):
+        CS229Config(**params)
+
+
+@pytest.mark.parametrize("seed", [-1, "a", 1.5, True, None])
+@pytest.mark.parametrize("run", [run_cs229, cs229_main_loop])
+def test_bad_seed_is_named(run, seed):
+    with pytest.raises(ValueError, match="seed must be an int >= 0"):
+        run(seed)
+
+
+def test_infinite_initial_values_are_rejected_before_any_sweep():
+    # It used to spend 100 000 NaN sweeps per fall (about 45 minutes a run).
+    for run in (run_cs229, cs229_main_loop):
+        with pytest.raises(ValueError, match="initial_value_scale"):
+            run(0, initial_value_scale=np.inf)
+
+
+@pytest.mark.parametrize("scale", [np.nan, -1.0, np.inf, "0.1", True])
+def test_initialize_rejects_bad_value_scale(scale):
+    with pytest.raises(ValueError, match="value_scale must be"):
+        initialize_mdp_data(3, np.random.default_rng(0), value_scale=scale)
+
+
+@pytest.mark.parametrize(
+    ("steps", "match"),
+    [
+        ([5] * 29 + [0], r"steps_to_failure\[29\] = 0"),
+        ([5] * 10 + [-3] + [5] * 30, r"steps_to_failure\[10\] = -3"),
+        ([5, np.nan] * 20, "steps_to_failure must be finite"),
+        (np.ones((5, 6)), "1-D"),
+    ],
+)
+def test_flattened_at_rejects_bad_steps(steps, match):
+    with pytest.raises(ValueError, match=match):
+        flattened_at(steps, window=5)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"), [({"window": 0}, "window"), ({"band": -1}, "band")]
+)
+def test_flattened_at_rejects_bad_window_and_band(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        flattened_at([5] * 40, **kwargs)
+
+
+def test_bins_are_a_parameter_of_the_run():
+    wide = StateBins(x=(-0.8, 0.8))  # Barto, Sutton & Anderson's pole.c
+    fast = run_cs229(0, bins=wide, max_failures=40)
+    slow = cs229_main_loop(0, bins=wide, max_failures=40)
+    np.testing.assert_array_equal(fast.steps_to_failure, slow.steps_to_failure)
+    np.testing.assert_array_equal(fast.value, slow.value)
+    default = run_cs229(0, max_failures=40)
+    assert not np.array_equal(fast.steps_to_failure, default.steps_to_failure)
+    finer = StateBins(x=(-1.5, -0.5, 0.5, 1.5))  # 5 x bins: 270 boxes + failure
+    res = run_cs229(0, bins=finer, max_failures=5)
+    assert res.value.shape == (finer.num_states,) == (271,)
+    states, _ = greedy_rollout(
+        res.transition_probs, res.value, bins=finer, max_steps=50
+    )
+    assert states.shape[1] == 4
+
+
+def test_action_table_matches_choose_action(runs):
+    res = runs[1]
+    greedy, tie = action_table(res.transition_probs, res.value)
+    data = res.mdp_data()
+    for s in range(NUM_STATES):
+        rng = np.random.default_rng(0)
+        if tie[s]:
+            assert choose_action(s, data, rng) == (
+                0 if np.random.default_rng(0).random() < 0.5 else 1
+            )
+        else:
+            assert choose_action(s, data, rng) == greedy[s]
+    assert tie.sum() > 40  # many boxes end as ties (untried pairs, unseen boxes)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import hashlib
 import re
+from pathlib import Path
+from tempfile import TemporaryDirectory
 from typing import Any
 
 import matplotlib.pyplot as plt
@@ -11,6 +13,7 @@ import numpy as np
 from matplotlib import animation
 from matplotlib.patches import Rectangle
 
+from rlbook._validate import check_bool, check_int
 from rlbook.envs.cartpole import (
     FAILURE_STATE,
     NUM_STATES,
@@ -172,6 +175,7 @@ def animate_trajectory(
     interval: int = 100,
     figsize: tuple[float, float] = (4.0, 2.2),
     dpi: int = 50,
+    clock: bool = False,
 ) -> animation.FuncAnimation:
     """A ``FuncAnimation`` of ``states`` (shape (T, 4)), one frame per ``every`` steps
     plus the last state. The figure is closed so only the animation is shown; pass
@@ -184,13 +188,17 @@ def animate_trajectory(
         ``(x, x_dot, theta, theta_dot)`` per step, e.g. from
         :func:`rlbook.model_based.greedy_rollout`.
     physics : CartPolePhysics, optional
-        Gives the pole's length (CS229's by default).
+        Gives the pole's length and the time step (CS229's by default).
     every : int
         Draw one frame per ``every`` steps (>= 1).
     interval : int
         Milliseconds between frames in the player.
     figsize, dpi
         Size of each frame (small, to keep the HTML small).
+    clock : bool
+        Draw a step counter along the bottom edge: a bar that grows with the steps
+        taken, over tick marks one second of simulated time apart (drawn, not
+        written, so the frames stay free of font rendering).
 
     Returns
     -------
@@ -207,8 +215,8 @@ def animate_trajectory(
         raise ValueError(
             f"states must have shape (T, 4) with T >= 1, got {states.shape}"
         )
-    if not isinstance(every, (int, np.integer)) or every < 1:
-        raise ValueError(f"every must be a positive integer, got {every!r}")
+    every = check_int(every, "every", low=1)
+    clock = check_bool(clock, "clock")
     frames = list(range(0, len(states), every))
     if frames[-1] != len(states) - 1:
         frames.append(len(states) - 1)
@@ -216,23 +224,48 @@ def animate_trajectory(
     ax = fig.add_axes((0, 0, 1, 1))
     ax.set_axis_off()
     artists = CartPoleArtists(ax, physics)
+    draw = _step_clock(ax, artists.physics, len(states) - 1) if clock else None
+
+    def frame(i: int) -> list[Any]:
+        drawn = artists.update(states[i])
+        return drawn if draw is None else drawn + draw(i)
+
     anim = animation.FuncAnimation(
-        fig,
-        lambda i: artists.update(states[i]),
-        frames=frames,
-        interval=interval,
-        blit=False,
+        fig, frame, frames=frames, interval=interval, blit=False
     )
-    anim._rlbook_key = hashlib.sha1(states[frames].tobytes()).hexdigest()[:32]
+    key = states[frames].tobytes() + (b"clock" if clock else b"")
+    anim._rlbook_key = hashlib.sha1(key).hexdigest()[:32]
     plt.close(fig)
     return anim
+
+
+def _step_clock(ax: Any, physics: CartPolePhysics, last: int) -> Any:
+    """A bar along the bottom of ``ax`` whose length is the steps taken so far, on
+    the track's scale: the full width is ``last`` steps, a tick every second."""
+    left, right = ax.get_xlim()
+    y = ax.get_ylim()[0] + 0.1
+    per_second = 1.0 / physics.dt  # steps
+    width = right - left
+    for t in np.arange(0.0, last + 1, per_second):
+        x = left + width * t / max(last, 1)
+        ax.plot([x, x], [y - 0.07, y + 0.07], color="0.4", linewidth=1)
+    (bar,) = ax.plot([left, left], [y, y], color="tab:green", linewidth=3)
+
+    def draw(i: int) -> list[Any]:
+        bar.set_data([left, left + width * i / max(last, 1)], [y, y])
+        return [bar]
+
+    return draw
 
 
 def animation_html(anim: animation.Animation) -> str:
     """``anim.to_jshtml()`` made reproducible and self-contained.
 
     Its random element id is replaced by a fixed one (a hash of the frames), so the
-    same animation always gives the same HTML; the stylesheet link to Font Awesome
+    same animation always gives the same HTML; the PNG frames are written without
+    the ``Software`` metadata that names matplotlib's version (as
+    :func:`rlbook.widgets.base.figure_png` does), so the HTML does not change with
+    the installed release; the stylesheet link to Font Awesome
     on a CDN is removed and the icon buttons get text labels (``>`` play, ``||``
     pause, ...), so the player works offline and in exported HTML.
 
@@ -251,7 +284,7 @@ def animation_html(anim: animation.Animation) -> str:
     ValueError
         If the template changed so that an icon has no text label.
     """
-    html = anim.to_jshtml(default_mode="once")
+    html = _jshtml(anim)
     html = re.sub(r"<link[^>]*>\s*", "", html)
 
     def label(match: re.Match) -> str:
@@ -268,3 +301,16 @@ def animation_html(anim: animation.Animation) -> str:
     for random_id in ids:
         html = html.replace(random_id, key)
     return html
+
+
+def _jshtml(anim: animation.Animation) -> str:
+    """``anim.to_jshtml(default_mode="once")``, with PNG frames that carry no
+    ``Software`` (matplotlib version) metadata."""
+    fps = 1000 / getattr(anim, "_interval", 200)
+    with TemporaryDirectory() as tmp:
+        path = Path(tmp, "animation.html")
+        writer = animation.HTMLWriter(fps=fps, embed_frames=True, default_mode="once")
+        anim.save(
+            str(path), writer=writer, savefig_kwargs={"metadata": {"Software": None}}
+        )
+        return path.read_text()

@@ -25,14 +25,94 @@ from rlbook.stats import moving_average
             "probs",
         ),
         (checks.check_update_mdp_value, mb.update_mdp_value, "value"),
-        (checks.check_tolerance_run, checks._tolerance_run, "tolerance_run"),
-        (checks.check_plateau_stop, checks._plateau_stop, "plateau_stop"),
+        (checks.check_tolerance_run, checks._tolerance_run, "failures_and_level"),
+        (checks.check_plateau_stop, checks._plateau_stop, "stop_at"),
     ],
 )
 def test_reference_passes_with_one_line(check, fn, line, capsys):
     check(fn)
     out = capsys.readouterr().out
-    assert out.count("\n") == 1 and line in out and "OK" in out
+    assert out.count("\n") == 1 and line in out and out.startswith("\u2713 Exercise 7.")
+    assert "checks passed" in out
+
+
+def _unattempted(*args):
+    raise NotImplementedError
+
+
+@pytest.mark.parametrize(
+    "check",
+    [
+        checks.check_initialize_mdp_data,
+        checks.check_choose_action,
+        checks.check_update_mdp_transition_counts_reward_counts,
+        checks.check_update_mdp_transition_probs_reward,
+        checks.check_update_mdp_value,
+        checks.check_tolerance_run,
+        checks.check_plateau_stop,
+    ],
+)
+def test_unattempted_gets_one_line(check, capsys):
+    check(_unattempted)
+    out = capsys.readouterr().out
+    assert out.count("\n") == 1 and "is not attempted yet" in out
+    assert "Traceback" not in out
+
+
+def test_learner_unattempted_gets_one_line(capsys):
+    checks.check_learner(mb.initialize_mdp_data, *[_unattempted] * 4)
+    out = capsys.readouterr().out
+    assert out.count("\n") == 1 and "Your learner (Exercises 7.1-7.5) is not" in out
+
+
+def test_learner_same_run(capsys):
+    res = mb.run_cs229(0)
+    checks.check_learner(
+        mb.initialize_mdp_data,
+        mb.choose_action,
+        mb.update_mdp_transition_counts_reward_counts,
+        mb.update_mdp_transition_probs_reward,
+        mb.update_mdp_value,
+        reference=res,
+    )
+    out = capsys.readouterr().out
+    assert "exactly rlbook's run: 129 failures" in out and "\u2713" in out
+
+
+def choose_exact_ties(state, mdp_data, rng):
+    q0, q1 = _q(state, mdp_data)
+    if q0 == q1:
+        return 0 if rng.random() < 0.5 else 1
+    return 0 if q0 > q1 else 1
+
+
+def test_learner_different_but_learning_run_is_explained(capsys):
+    # exact == ties: a rounding-level decision that changes seed 0's whole run
+    checks.check_learner(
+        mb.initialize_mdp_data,
+        choose_exact_ties,
+        mb.update_mdp_transition_counts_reward_counts,
+        mb.update_mdp_transition_probs_reward,
+        mb.update_mdp_value,
+    )
+    out = capsys.readouterr().out
+    assert "differs from mb.run_cs229(0) from trial" in out and "rounding" in out
+    assert "\u2713" in out
+
+
+def test_learner_that_does_not_learn_fails():
+    def probs_no_sign(mdp_data):
+        mb.update_mdp_transition_probs_reward(mdp_data)
+        mdp_data["reward"][:] = -mdp_data["reward"]
+
+    with pytest.raises(AssertionError, match="it did not learn"):
+        checks.check_learner(
+            mb.initialize_mdp_data,
+            mb.choose_action,
+            mb.update_mdp_transition_counts_reward_counts,
+            probs_no_sign,
+            mb.update_mdp_value,
+        )
 
 
 # ------------------------------------------------------------- wrong ones
@@ -119,17 +199,53 @@ def choose_with_np_sum(state, mdp_data, rng):
     return int(q1 > q0)
 
 
-def test_choose_action_accepts_another_summation(capsys):
-    checks.check_choose_action(choose_with_np_sum)
-    assert "OK" in capsys.readouterr().out
+def choose_numpy_int(state, mdp_data, rng):
+    """Correct, returning a numpy integer."""
+    return np.int64(mb.choose_action(state, mdp_data, rng))
+
+
+@pytest.mark.parametrize("fn", [choose_with_np_sum, choose_numpy_int])
+def test_choose_action_accepts_right_variants(fn, capsys):
+    checks.check_choose_action(fn)
+    assert "checks passed" in capsys.readouterr().out
+
+
+def choose_r_inside(state, mdp_data, rng):
+    P, V, R = mdp_data["transition_probs"], mdp_data["value"], mdp_data["reward"]
+    q0, q1 = P[state, :, 0] @ (R + 0.995 * V), P[state, :, 1] @ (R + 0.995 * V)
+    if abs(q0 - q1) <= mb.TIE_TOLERANCE:
+        return mb.sample_random_action(rng)
+    return 0 if q0 > q1 else 1
+
+
+def choose_argmin(state, mdp_data, rng):
+    q0, q1 = _q(state, mdp_data)
+    if abs(q0 - q1) <= mb.TIE_TOLERANCE:
+        return mb.sample_random_action(rng)
+    return 0 if q0 < q1 else 1
+
+
+def choose_isclose(state, mdp_data, rng):
+    q0, q1 = _q(state, mdp_data)
+    if np.isclose(q0, q1):
+        return mb.sample_random_action(rng)
+    return 0 if q0 > q1 else 1
+
+
+def choose_none(state, mdp_data, rng):
+    mb.choose_action(state, mdp_data, rng)
 
 
 @pytest.mark.parametrize(
     ("fn", "match"),
     [
         (choose_argmax, "np.argmax always picks 0"),
-        (choose_best_reachable, "expected next values"),
+        (choose_best_reachable, "can reach the best state"),
         (choose_reversed, "better action"),
+        (choose_argmin, "smaller expected next value"),
+        (choose_r_inside, r"R\(s'\) \+ gamma V\(s'\).*counts it twice"),
+        (choose_isclose, r"differ by 1e-7.*np.isclose"),
+        (choose_none, "return the action 0 or 1, got None"),
         (choose_global_random, r"same generator.*rng.random\(\) < 0.5.*np.random"),
         (choose_integers, r"same generator.*rng.random\(\) < 0.5.*TIE_TOLERANCE"),
         (choose_exact_equality, r"near tie.*1e-16.*mb.TIE_TOLERANCE"),
@@ -159,9 +275,52 @@ def counts_updates_probs(mdp_data, state, action, new_state, reward):
     mb.update_mdp_transition_probs_reward(mdp_data)
 
 
+def counts_sas_layout(mdp_data, state, action, new_state, reward):
+    mdp_data["transition_counts"][state, action, new_state] += 1
+    mdp_data["reward_counts"][new_state, 1] += 1
+    if reward == -1:
+        mdp_data["reward_counts"][new_state, 0] += 1
+
+
+def counts_visits_of_state(mdp_data, state, action, new_state, reward):
+    mdp_data["transition_counts"][state, new_state, action] += 1
+    mdp_data["reward_counts"][state, 1] += 1
+    if reward == -1:
+        mdp_data["reward_counts"][new_state, 0] += 1
+
+
+def counts_columns_swapped(mdp_data, state, action, new_state, reward):
+    mdp_data["transition_counts"][state, new_state, action] += 1
+    mdp_data["reward_counts"][new_state, 0] += 1
+    if reward == -1:
+        mdp_data["reward_counts"][new_state, 1] += 1
+
+
+def counts_returned(mdp_data, state, action, new_state, reward):
+    """Correct, returning a new dict instead of updating in place."""
+    data = {
+        k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in mdp_data.items()
+    }
+    mb.update_mdp_transition_counts_reward_counts(
+        data, state, action, new_state, reward
+    )
+    return data
+
+
+def test_counts_accepts_a_returned_dict(capsys):
+    checks.check_update_mdp_transition_counts_reward_counts(counts_returned)
+    assert "checks passed" in capsys.readouterr().out
+
+
 @pytest.mark.parametrize(
     ("fn", "match"),
     [
+        (
+            counts_sas_layout,
+            r"counted at transition_counts\[state, action, new_state\]",
+        ),
+        (counts_visits_of_state, "counted the state you left"),
+        (counts_columns_swapped, "columns of reward_counts are swapped"),
         (counts_swapped, r"\[state, new_state, action\]"),
         (counts_no_visits, "visits"),
         (counts_updates_probs, "only when the pole falls"),
@@ -219,6 +378,7 @@ def probs_resets_unvisited(mdp_data):
     ("fn", "match"),
     [
         (probs_seed_literal, "NaN.*> 0"),
+        (lambda d: None if d.clear() else None, "no key"),
         (probs_dead_update, "continue"),
         (probs_no_sign, "sign"),
         (probs_unseen_zero, "never tried"),
@@ -258,14 +418,68 @@ def value_not_stored(mdp_data, tolerance, gamma):
     return mb.update_mdp_value(copy, tolerance, gamma)
 
 
+def _sweep(mdp_data, gamma, V):
+    P, R = mdp_data["transition_probs"], mdp_data["reward"]
+    return R + gamma * np.einsum("ska,k->sa", P, V).max(axis=1)
+
+
+def _value_loop(stop):
+    def update(mdp_data, tolerance, gamma):
+        V, sweeps = mdp_data["value"].copy(), 0
+        while True:
+            sweeps += 1
+            new = _sweep(mdp_data, gamma, V)
+            done = stop(new, V, tolerance, gamma)
+            V = new
+            if done:
+                mdp_data["value"][:] = V
+                return sweeps == 1
+
+    return update
+
+
+value_no_abs = _value_loop(lambda new, V, tol, g: np.max(new - V) < tol)
+value_l2 = _value_loop(lambda new, V, tol, g: np.linalg.norm(new - V) < tol)
+value_strict = _value_loop(
+    lambda new, V, tol, g: np.max(np.abs(new - V)) < tol * (1 - g) / g
+)
+value_right = _value_loop(lambda new, V, tol, g: np.max(np.abs(new - V)) < tol)
+
+
+def value_r_inside(mdp_data, tolerance, gamma):
+    P, R, V = mdp_data["transition_probs"], mdp_data["reward"], mdp_data["value"]
+    sweeps = 0
+    while True:
+        sweeps += 1
+        new = np.einsum("ska,k->sa", P, R + gamma * V).max(axis=1)
+        delta = np.max(np.abs(new - V))
+        V[:] = new
+        if delta < tolerance:
+            return sweeps == 1
+
+
+def value_numpy_bool(mdp_data, tolerance, gamma):
+    """Correct, returning np.bool_."""
+    return np.bool_(mb.update_mdp_value(mdp_data, tolerance, gamma))
+
+
+@pytest.mark.parametrize("fn", [value_right, value_numpy_bool])
+def test_value_accepts_right_variants(fn, capsys):
+    checks.check_update_mdp_value(fn)
+    assert "checks passed" in capsys.readouterr().out
+
+
 def value_two_sweeps_count(mdp_data, tolerance, gamma):
     """Right values, but 'one sweep' read as 'at most two sweeps'."""
-    P_a = np.ascontiguousarray(mdp_data["transition_probs"].transpose(2, 0, 1))
-    V, sweeps, _ = mb.value_iteration_sweeps(
-        P_a, mdp_data["reward"], mdp_data["value"], gamma, tolerance
-    )
-    mdp_data["value"][:] = V
-    return sweeps <= 2
+    V, sweeps = mdp_data["value"].copy(), 0
+    while True:
+        sweeps += 1
+        new = _sweep(mdp_data, gamma, V)
+        delta = np.max(np.abs(new - V))
+        V = new
+        if delta < tolerance:
+            mdp_data["value"][:] = V
+            return sweeps <= 2
 
 
 def value_cold_start(mdp_data, tolerance, gamma):
@@ -287,9 +501,13 @@ def value_cold_start_own_array(mdp_data, tolerance, gamma):
     [
         (value_gauss_seidel, "Gauss-Seidel"),
         (value_always_true, "expected False"),
-        (value_one_sweep_only, "differ"),
-        (value_not_stored, "mdp_data\\['value'\\]"),
-        (value_two_sweeps_count, "exactly two sweeps.*expected False, got True"),
+        (value_one_sweep_only, "values after one sweep: repeat sweeps"),
+        (value_not_stored, "did not change: store the result.*mdp_data\\['value'\\]"),
+        (value_two_sweeps_count, "converges in two sweeps.*expected False, got True"),
+        (value_no_abs, r"misses abs\(\)"),
+        (value_l2, "Euclidean norm"),
+        (value_strict, r"tolerance \* \(1 - gamma\) / gamma"),
+        (value_r_inside, "R\\(s\\) goes outside the sum"),
         (value_cold_start, r"warm-start from mdp_data\['value'\]"),
         (value_cold_start_own_array, r"warm-start from mdp_data\['value'\]"),
     ],

@@ -12,6 +12,9 @@ Run from the repository root: ``python benchmarks/bench_cs229.py [--repeats N]``
 
 Ratios are of medians over repeats measured in this run. Goals: value iteration
 >= 25x faster than the loop, a full run <= 2 s.
+
+``--out data/cs229_timing.csv`` also writes the loop-vs-vectorized table that
+chapter 7 shows (with the calibration figure of the machine that measured it).
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import statistics
 import time
 
 import numpy as np
+import pandas as pd
 
 from rlbook.dp import value_iteration
 from rlbook.mdp import TabularMDP
@@ -32,6 +36,7 @@ from rlbook.model_based import (
     update_mdp_transition_counts_reward_counts,
     update_mdp_value,
 )
+from rlbook.timing import calibration_line, calibration_ms
 
 
 # ------------------------------------------------------- loop-style baseline
@@ -101,8 +106,10 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", default=None, help="write the timing table here")
     args = parser.parse_args()
     r = args.repeats
+    print(calibration_line())
 
     learned = run_cs229(args.seed)
     start = initialize_mdp_data(learned.value.size, np.random.default_rng(1))["value"]
@@ -160,6 +167,19 @@ def main() -> None:
         f"  assignment loop, loop-style fns  {t_slow:7.3f} s"
         f"   ratio {t_slow / t_fast:6.1f}x"
     )
+    if args.out:
+        rows = [
+            ("value iteration, one learned model", "per-state loop", t_loop),
+            ("value iteration, one learned model", "vectorized (rlbook)", t_ours),
+            ("whole run, seed 0", "loop-style functions", t_slow),
+            ("whole run, seed 0", "run_cs229 (rlbook)", t_fast),
+        ]
+        table = pd.DataFrame(rows, columns=["task", "implementation", "seconds"])
+        table["seconds"] = table["seconds"].map("{:.4f}".format)
+        table["calibration_ms"] = f"{calibration_ms():.1f}"
+        table["identical"] = same
+        table.to_csv(args.out, index=False)
+        print(f"wrote {args.out}")
     worst = max(range(32), key=lambda s: run_cs229(s).total_steps)
     t_worst, res = median_time(lambda: run_cs229(worst), r)
     print(

@@ -53,6 +53,20 @@ def test_cs229_writes_csv(tmp_path, capsys):
         assert 30 <= flat <= res.num_failures
         assert int(row["failures_after_flat"]) == res.num_failures - flat
         assert int(row["vi_sweeps_total"]) == int(np.sum(res.vi_sweeps))
+        m = moving_average(res.log_steps, 30)
+        assert int(row["peak_at"]) == int(np.argmax(m)) + 30
+
+
+def test_cs229_bins_writes_both_variants(tmp_path, capsys):
+    from rlbook.envs.cartpole import StateBins
+
+    args = ["cs229-bins", "--seeds", "2", "--out-dir", str(tmp_path)]
+    assert main(args) == 0
+    rows = pd.read_csv(tmp_path / "cs229_bins.csv")
+    assert rows["variant"].tolist() == ["cs229", "pole_c"]
+    assert int(rows["failures"][0]) == run_cs229(2).num_failures
+    pole_c = run_cs229(2, bins=StateBins(x=(-0.8, 0.8)))
+    assert int(rows["failures"][1]) == pole_c.num_failures
 
 
 def test_bad_seeds_exit_with_usage_error(tmp_path, capsys):

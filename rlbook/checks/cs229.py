@@ -688,7 +688,8 @@ def check_tolerance_run(student_fn: Callable[..., Any]) -> int:
             fail(f"return a pair (failures, final level), got {got!r:.60}")
         failures, level = got
         res = ref.run_cs229(seed, tolerance=tolerance)
-        want_failures, want_level = _tolerance_run(seed, tolerance)
+        want_failures = res.num_failures
+        want_level = float(np.mean(res.log_steps[-_WINDOW:]))
         if failures != want_failures:
             default = ref.run_cs229(seed).num_failures
             hint = (

@@ -69,6 +69,7 @@ __all__ = [
     "flattened_at",
     "greedy_rollout",
     "initialize_mdp_data",
+    "plateau_stop",
     "run_cs229",
     "sample_random_action",
     "update_mdp_transition_counts_reward_counts",
@@ -882,6 +883,34 @@ def flattened_at(steps_to_failure: Any, window: int = 30, band: float = 0.5) -> 
     outside = np.flatnonzero(np.abs(m - m[-1]) > band)
     first_inside = 0 if outside.size == 0 else int(outside[-1]) + 1
     return first_inside + window
+
+
+def plateau_stop(
+    steps_to_failure: Any, window: int = 30, rise: float = 0.1
+) -> int | None:
+    """Where a performance-based stopping rule would stop (chapter 7, Exercise 7.10).
+
+    With ``m_k`` the mean of ``log(steps)`` over trials ``k - window + 1 .. k``, the
+    first trial ``k >= 2 window`` with ``m_k - m_{k - window} <= rise`` (the average
+    has risen by at most ``rise`` over the last ``window`` trials), or None if the
+    rule never fires within the trials given.
+
+    Examples
+    --------
+    >>> plateau_stop([100] * 90), plateau_stop([100] * 59)
+    (60, None)
+    """
+    steps = check_array(steps_to_failure, "steps_to_failure", ndim=1)
+    window = check_int(window, "window", low=1)
+    rise = check_number(rise, "rise")
+    if steps.size and steps.min() < 1:
+        raise ValueError("steps_to_failure must be >= 1 (every trial lasts a step)")
+    if steps.size < 2 * window:
+        return None
+    m = moving_average(np.log(steps), window)  # m[k - window] is m_k
+    gains = m[window:] - m[:-window]  # gains[j] = m_{j + 2 window} - m_{j + window}
+    hits = np.flatnonzero(gains <= rise)
+    return None if hits.size == 0 else int(hits[0]) + 2 * window
 
 
 def greedy_rollout(

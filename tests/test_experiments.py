@@ -31,7 +31,11 @@ def test_parse_seeds_errors(text):
 
 def test_cs229_is_registered():
     assert "cs229" in ex.EXPERIMENTS
-    assert ex.EXPERIMENTS["cs229"].outputs == {"seeds": "cs229_seeds.csv"}
+    assert ex.EXPERIMENTS["cs229"].outputs == {
+        "seeds": "cs229_seeds.csv",
+        "steps": "cs229_steps.csv",
+    }
+    assert {"cs229-bins", "cs229-errata"} <= set(ex.EXPERIMENTS)
 
 
 def test_cs229_writes_csv(tmp_path, capsys):

@@ -718,17 +718,7 @@ def check_tolerance_run(student_fn: Callable[..., Any]) -> int:
 
 
 def _plateau_stop(steps_to_failure: Any, window: int = _WINDOW, rise: float = 0.1):
-    """First trial ``k >= 2 window`` with ``m_k - m_{k - window} <= rise``, else None.
-
-    ``m_k`` is the mean of ``log(steps)`` over trials ``k - window + 1 .. k``.
-    """
-    log_steps = np.log(np.asarray(steps_to_failure, dtype=float))
-    if log_steps.size < 2 * window:
-        return None
-    m = moving_average(log_steps, window)  # m[k - window] is m_k
-    gains = m[window:] - m[:-window]  # gains[j] = m_{j + 2 window} - m_{j + window}
-    hits = np.flatnonzero(gains <= rise)
-    return None if hits.size == 0 else int(hits[0]) + 2 * window
+    return ref.plateau_stop(steps_to_failure, window, rise)
 
 
 def _plateau_cases() -> list[tuple[str, np.ndarray]]:

@@ -109,6 +109,7 @@ def main() -> None:
     parser.add_argument("--out", default=None, help="write the timing table here")
     args = parser.parse_args()
     r = args.repeats
+    calibration_start = calibration_ms()
     print(calibration_line())
 
     learned = run_cs229(args.seed)
@@ -176,7 +177,9 @@ def main() -> None:
         ]
         table = pd.DataFrame(rows, columns=["task", "implementation", "seconds"])
         table["seconds"] = table["seconds"].map("{:.4f}".format)
-        table["calibration_ms"] = f"{calibration_ms():.1f}"
+        # the load of a shared machine changes during the run: both ends
+        table["calibration_ms_start"] = f"{calibration_start:.1f}"
+        table["calibration_ms_end"] = f"{calibration_ms():.1f}"
         table["identical"] = same
         table.to_csv(args.out, index=False)
         print(f"wrote {args.out}")

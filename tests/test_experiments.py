@@ -31,7 +31,11 @@ def test_parse_seeds_errors(text):
 
 def test_cs229_is_registered():
     assert "cs229" in ex.EXPERIMENTS
-    assert ex.EXPERIMENTS["cs229"].outputs == {"seeds": "cs229_seeds.csv"}
+    assert ex.EXPERIMENTS["cs229"].outputs == {
+        "seeds": "cs229_seeds.csv",
+        "steps": "cs229_steps.csv",
+    }
+    assert {"cs229-bins", "cs229-errata"} <= set(ex.EXPERIMENTS)
 
 
 def test_cs229_writes_csv(tmp_path, capsys):
@@ -53,6 +57,20 @@ def test_cs229_writes_csv(tmp_path, capsys):
         assert 30 <= flat <= res.num_failures
         assert int(row["failures_after_flat"]) == res.num_failures - flat
         assert int(row["vi_sweeps_total"]) == int(np.sum(res.vi_sweeps))
+        m = moving_average(res.log_steps, 30)
+        assert int(row["peak_at"]) == int(np.argmax(m)) + 30
+
+
+def test_cs229_bins_writes_both_variants(tmp_path, capsys):
+    from rlbook.envs.cartpole import StateBins
+
+    args = ["cs229-bins", "--seeds", "2", "--out-dir", str(tmp_path)]
+    assert main(args) == 0
+    rows = pd.read_csv(tmp_path / "cs229_bins.csv")
+    assert rows["variant"].tolist() == ["cs229", "pole_c"]
+    assert int(rows["failures"][0]) == run_cs229(2).num_failures
+    pole_c = run_cs229(2, bins=StateBins(x=(-0.8, 0.8)))
+    assert int(rows["failures"][1]) == pole_c.num_failures
 
 
 def test_bad_seeds_exit_with_usage_error(tmp_path, capsys):

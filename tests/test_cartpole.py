@@ -457,3 +457,12 @@ def test_animation_html_is_deterministic_and_self_contained():
 def test_animate_errors(states, every, match):
     with pytest.raises(ValueError, match=match):
         animate_trajectory(states, every=every)
+
+
+def test_length_alias_reads_back_the_half_length():
+    import dataclasses
+
+    phys = CartPolePhysics(mass_pole=0.1, length=0.5)
+    assert phys.length == phys.half_pole_length == 0.5
+    assert CartPolePhysics().length == 0.7
+    assert dataclasses.replace(phys, dt=0.01).length == 0.5

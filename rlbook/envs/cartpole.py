@@ -380,6 +380,14 @@ class CartPolePhysics:
         )
 
 
+# ``length`` (the API contract's and Gymnasium's name) reads back as the half length
+# it sets; the InitVar keeps ``CartPolePhysics(length=0.5)`` working.
+CartPolePhysics.length = property(  # type: ignore[assignment]
+    lambda self: self.half_pole_length,
+    doc="Alias of ``half_pole_length`` (m), the name the API contract uses.",
+)
+
+
 # -------------------------------------------------------------- environment
 _F32_MAX = float(np.finfo(np.float32).max)
 

@@ -4,20 +4,43 @@ Why not ``ipywidgets.interact`` with ``plt.show()``? Its output goes through an
 ``Output`` widget, which a notebook validator without a browser sees as stray
 stdout. Here the figure is rendered to PNG and shown in an ``Image`` widget and the
 key numbers in an ``HTML`` widget, so the cell's only output is the widget itself:
-it redraws live in JupyterLab, shows its first frame in exported HTML, and is stable
-under nbval.
+it redraws live in JupyterLab and is stable under nbval.
+
+A live widget needs a kernel, which a static book page does not have. So beside the
+widget view an explorer also shows a small JSON *recipe* under the MIME type
+:data:`RECIPE_MIME`: the factory that made it, its JSON arguments, the slider and
+the slider values worth a frame. The book build (``python -m rlbook.course build``)
+calls :func:`explorer_from_recipe` and :func:`render_frames` to draw those frames, so
+a one-slider explorer gets a working slider in the HTML. The recipe holds no image
+bytes (PNG bytes differ between matplotlib versions; nbval compares the recipe as
+text).
 """
 
 from __future__ import annotations
 
+import importlib
 import io
 from collections.abc import Callable
 from typing import Any
 
 import ipywidgets as widgets
+import numpy as np
 from matplotlib.figure import Figure
 
-__all__ = ["FigureExplorer", "figure_png"]
+__all__ = [
+    "RECIPE_MIME",
+    "FigureExplorer",
+    "explorer_from_recipe",
+    "figure_png",
+    "frame_values",
+    "render_frames",
+]
+
+#: MIME type of the JSON recipe an explorer adds to its display data.
+RECIPE_MIME = "application/vnd.rlbook.explorer+json"
+
+#: About this many frames are rendered for a one-slider explorer in the book.
+N_FRAMES = 12
 
 
 def figure_png(fig: Any, dpi: int = 80) -> bytes:
@@ -25,6 +48,37 @@ def figure_png(fig: Any, dpi: int = 80) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
     return buf.getvalue()
+
+
+def _plain(value: Any) -> Any:
+    """``value`` as plain JSON types (numpy scalars and arrays become Python)."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_plain(v) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return round(float(value), 10)
+    if value is None or isinstance(value, str):
+        return value
+    raise TypeError(f"recipe arguments must be JSON values, got {type(value).__name__}")
+
+
+def frame_values(control: Any, n: int = N_FRAMES) -> list[Any]:
+    """About ``n`` values of a slider, evenly spread over its range on its step
+    grid; the one nearest the current value is replaced by the current value."""
+    low, high, step = control.min, control.max, control.step
+    grid = np.linspace(low, high, n)
+    if step:
+        grid = low + np.round((grid - low) / step) * step
+    grid = np.clip(grid, low, high)
+    grid[np.argmin(np.abs(grid - control.value))] = control.value
+    if isinstance(control, widgets.IntSlider):
+        return sorted({int(round(v)) for v in grid})
+    return sorted({round(float(v), 6) for v in grid})
 
 
 class FigureExplorer(widgets.VBox):
@@ -40,9 +94,14 @@ class FigureExplorer(widgets.VBox):
         Name -> ipywidgets control (``FloatSlider``, ``IntSlider``, ``Dropdown`` ...);
         the names are passed to ``draw`` as keyword arguments.
     figsize : tuple
-        Figure size in inches.
+        Figure size in inches. The figure uses matplotlib's constrained layout, so
+        axis labels and titles are never cut off.
     title : str
         Shown in the text representation.
+    recipe : dict, optional
+        ``{"factory": "module:function", "kwargs": {...}}``: how to make this
+        explorer again from JSON values, for the book build (see the module
+        docstring). Without it the book shows the figure stored with the notebook.
     """
 
     def __init__(
@@ -53,6 +112,7 @@ class FigureExplorer(widgets.VBox):
         figsize: tuple[float, float] = (6.0, 4.0),
         title: str = "explorer",
         dpi: int = 80,
+        recipe: dict[str, Any] | None = None,
     ) -> None:
         if not controls:
             raise ValueError("controls must name at least one widget")
@@ -60,7 +120,13 @@ class FigureExplorer(widgets.VBox):
         self.controls = dict(controls)
         self._dpi = dpi
         self._title = title
-        self.figure = Figure(figsize=figsize)
+        self._recipe = None
+        if recipe is not None:
+            self._recipe = {
+                "factory": str(recipe["factory"]),
+                "kwargs": _plain(recipe.get("kwargs", {})),
+            }
+        self.figure = Figure(figsize=figsize, layout="constrained")
         self.image = widgets.Image(format="png")
         self.summary = widgets.HTML()
         for control in self.controls.values():
@@ -86,9 +152,62 @@ class FigureExplorer(widgets.VBox):
     def _on_change(self, change: Any) -> None:
         self.redraw()
 
+    @property
+    def recipe(self) -> dict[str, Any] | None:
+        """The JSON recipe the book build uses (None without a factory)."""
+        if self._recipe is None:
+            return None
+        sliders = [
+            name
+            for name, c in self.controls.items()
+            if isinstance(c, (widgets.FloatSlider, widgets.IntSlider))
+        ]
+        one = sliders[0] if len(self.controls) == 1 and sliders else None
+        return {
+            **self._recipe,
+            "title": self._title,
+            "values": _plain(self.values),
+            "slider": one,
+            "frames": frame_values(self.controls[one]) if one else [],
+        }
+
+    def _repr_mimebundle_(self, **kwargs: Any) -> dict[str, Any]:
+        data = super()._repr_mimebundle_(**kwargs)
+        recipe = self.recipe
+        if data is not None and recipe is not None:
+            data[RECIPE_MIME] = recipe
+        return data
+
     def __repr__(self) -> str:
         vals = ", ".join(
             f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}"
             for k, v in self.values.items()
         )
         return f"{self._title}({vals})"
+
+
+def explorer_from_recipe(recipe: dict[str, Any]) -> FigureExplorer:
+    """Make the explorer a recipe describes, at the recipe's slider values."""
+    module, _, name = str(recipe.get("factory", "")).partition(":")
+    if not module.startswith("rlbook.") or not name:
+        raise ValueError(f"recipe factory must be 'rlbook.module:function', got {module!r}")
+    factory = getattr(importlib.import_module(module), name)
+    explorer = factory(**recipe.get("kwargs", {}))
+    for key, value in recipe.get("values", {}).items():
+        explorer.controls[key].value = value
+    return explorer
+
+
+def render_frames(recipe: dict[str, Any]) -> list[tuple[Any, bytes, str]]:
+    """``(value, png, summary)`` for every frame of a recipe: one per slider value
+    of a one-slider explorer, else the single frame at the recipe's values."""
+    explorer = explorer_from_recipe(recipe)
+    slider = recipe.get("slider")
+    if not slider:
+        return [(None, explorer.image.value, explorer.summary.value)]
+    frames = []
+    control = explorer.controls[slider]
+    for value in recipe["frames"]:
+        control.value = value  # redraws when the value changes
+        frames.append((value, explorer.image.value, explorer.summary.value))
+    return frames

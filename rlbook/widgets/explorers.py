@@ -1,4 +1,8 @@
-"""Slider explorers for chapters 1, 3 and 4, built on :class:`FigureExplorer`."""
+"""Slider explorers for chapters 1, 3 and 4, built on :class:`FigureExplorer`.
+
+Each explorer passes ``recipe=`` (its factory and JSON arguments) so that the book
+build can draw its frames without a kernel (see :mod:`rlbook.widgets.base`).
+"""
 
 from __future__ import annotations
 
@@ -9,12 +13,22 @@ import ipywidgets as widgets
 import numpy as np
 
 from rlbook.dp import optimal_actions, value_iteration
+from rlbook.envs.gridworld import GridWorldEnv
 from rlbook.plots.curves import plot_learning_curve
 from rlbook.plots.grid import plot_policy, plot_values
 from rlbook.tabular import QLearningAgent, SarsaAgent, train_runs
 from rlbook.widgets.base import FigureExplorer
 
-__all__ = ["cliff_td_explorer", "discount_explorer", "gridworld_gamma_explorer"]
+__all__ = [
+    "ROBOT_EPISODE",
+    "cliff_td_explorer",
+    "discount_explorer",
+    "gridworld_gamma_explorer",
+]
+
+#: Chapter 1's walking robot: eight steps forward (+1 each), then a fall (-1) that
+#: ends the episode -- no reward comes after it.
+ROBOT_EPISODE = (1, 1, 1, 1, 1, 1, 1, 1, -1)
 
 
 def _gamma_slider(gamma: float, low: float = 0.0, high: float = 1.0) -> Any:
@@ -31,14 +45,24 @@ def _gamma_slider(gamma: float, low: float = 0.0, high: float = 1.0) -> Any:
     )
 
 
-def discount_explorer(rewards: Any, gamma: float = 0.9) -> FigureExplorer:
-    """Bars of ``gamma**t * r_t`` for a reward sequence, and the return
-    ``G_0 = sum_t gamma**t r_t`` (chapter 1)."""
+def discount_explorer(
+    rewards: Any = ROBOT_EPISODE, gamma: float = 0.9, *, terminated: bool = True
+) -> FigureExplorer:
+    """Bars of ``gamma**t * r_t`` for one episode's rewards, and the return
+    ``G_0 = sum_t gamma**t r_t`` (chapter 1).
+
+    ``rewards`` are the rewards of one episode, ``r_0 ... r_{T-1}`` (default: the
+    walking robot's eight steps forward and its fall, :data:`ROBOT_EPISODE`). With
+    ``terminated`` (the default) the last reward ends the episode and the plot marks
+    the end: nothing is drawn after it.
+    """
     r = np.asarray(rewards, dtype=float)
     if r.ndim != 1 or r.size == 0:
         raise ValueError(
             f"rewards must be a non-empty 1-D sequence, got shape {r.shape}"
         )
+    if not np.all(np.isfinite(r)):
+        raise ValueError("rewards must be finite numbers")
     t = np.arange(r.size)
 
     def draw(fig: Any, gamma: float) -> str:
@@ -47,10 +71,13 @@ def discount_explorer(rewards: Any, gamma: float = 0.9) -> FigureExplorer:
         ax.bar(t, r, color="0.85", label="reward $r_t$")
         ax.bar(t, w * r, color="C0", label=r"discounted $\gamma^t r_t$")
         ax.plot(t, w * np.abs(r).max(), "k:", label=r"weight $\gamma^t$ (scaled)")
+        if terminated:
+            ax.axvline(r.size - 0.5, color="C3", lw=1.5, ls="--", label="episode ends")
+        ax.set_xlim(-0.7, r.size - 0.3)
         ax.set_xlabel("time step t")
         ax.set_ylabel("reward")
         ax.set_title(f"gamma = {gamma:.2f}")
-        ax.legend(loc="upper right", fontsize=8)
+        ax.legend(loc="lower left", fontsize=8)
         G = float(np.sum(w * r))
         return f"G<sub>0</sub> = {G:.3f} &nbsp; (undiscounted sum {r.sum():.1f})"
 
@@ -59,19 +86,53 @@ def discount_explorer(rewards: Any, gamma: float = 0.9) -> FigureExplorer:
         {"gamma": _gamma_slider(gamma)},
         figsize=(6, 3.2),
         title="discount_explorer",
+        recipe={
+            "factory": "rlbook.widgets.explorers:discount_explorer",
+            "kwargs": {"rewards": r.tolist(), "gamma": gamma, "terminated": terminated},
+        },
     )
+
+
+def _gridworld_spec(env: GridWorldEnv) -> dict[str, Any]:
+    """A gridworld's constructor arguments as JSON values."""
+    cells = sorted
+    return {
+        "rows": env.rows,
+        "cols": env.cols,
+        "walls": cells(env.walls),
+        "terminals": cells(env.terminals),
+        "teleports": [[c, t, r] for c, (t, r) in sorted(env.teleports.items())],
+        "step_reward": env.step_reward,
+        "off_grid_reward": env.off_grid_reward,
+    }
+
+
+def _gridworld_gamma_from_spec(grid: dict[str, Any], gamma: float) -> FigureExplorer:
+    """:func:`gridworld_gamma_explorer` of a gridworld given by
+    :func:`_gridworld_spec` (what the book build calls)."""
+    teleports = {tuple(c): (tuple(t), r) for c, t, r in grid["teleports"]}
+    env = GridWorldEnv(
+        grid["rows"],
+        grid["cols"],
+        walls=[tuple(c) for c in grid["walls"]],
+        terminals=[tuple(c) for c in grid["terminals"]],
+        teleports=teleports,
+        step_reward=grid["step_reward"],
+        off_grid_reward=grid["off_grid_reward"],
+    )
+    return gridworld_gamma_explorer(env, gamma)
 
 
 def gridworld_gamma_explorer(env: Any, gamma: float = 0.9) -> FigureExplorer:
     """Optimal values and policy of a gridworld as the discount factor changes
     (chapter 3). ``env`` is a :class:`~rlbook.envs.gridworld.GridWorldEnv`
     (``gamma`` stays below 1 so continuing tasks keep finite values)."""
-    shape = env.unwrapped.shape
-    base = env.unwrapped.to_mdp(gamma)
+    grid = env.unwrapped
+    shape = grid.shape
+    base = grid.to_mdp(gamma)
 
     def draw(fig: Any, gamma: float) -> str:
         res = value_iteration(base.with_gamma(gamma), tol=1e-6)
-        fig.set_layout_engine("constrained")
         ax1, ax2 = fig.subplots(1, 2)
         plot_values(ax1, res.V, shape, title=f"v* with gamma = {gamma:.2f}")
         plot_values(ax2, res.V, shape, fmt="", title="optimal actions")
@@ -86,6 +147,10 @@ def gridworld_gamma_explorer(env: Any, gamma: float = 0.9) -> FigureExplorer:
         {"gamma": _gamma_slider(gamma, 0.0, 0.99)},
         figsize=(8, 3.8),
         title="gridworld_gamma_explorer",
+        recipe={
+            "factory": "rlbook.widgets.explorers:_gridworld_gamma_from_spec",
+            "kwargs": {"grid": _gridworld_spec(grid), "gamma": gamma},
+        },
     )
 
 
@@ -143,4 +208,16 @@ def cliff_td_explorer(
             value=epsilon, min=0.0, max=0.5, step=0.05, description="epsilon", **opts
         ),
     }
-    return FigureExplorer(draw, controls, figsize=(6.5, 3.5), title="cliff_td_explorer")
+    recipe = {
+        "factory": "rlbook.widgets.explorers:cliff_td_explorer",
+        "kwargs": {
+            "alpha": alpha,
+            "epsilon": epsilon,
+            "runs": runs,
+            "episodes": episodes,
+            "seed": seed,
+        },
+    }
+    return FigureExplorer(
+        draw, controls, figsize=(6.5, 3.5), title="cliff_td_explorer", recipe=recipe
+    )

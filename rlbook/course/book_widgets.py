@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import base64
 import html
+import json
 from typing import Any
 
 from rlbook.widgets import RECIPE_MIME, render_frames
@@ -45,14 +46,16 @@ def _scrubber(recipe: dict[str, Any], frames: list[tuple[Any, bytes, str]]) -> s
     start = min(range(len(frames)), key=lambda i: abs(frames[i][0] - current))
     parts = [f'<div class="rlbook-explorer" data-start="{start}">']
     for i, (value, png, _) in enumerate(frames):
-        parts.append(_img(png, f"{recipe['title']} at {slider} = {_fmt(value)}", i != start))
+        parts.append(
+            _img(png, f"{recipe['title']} at {slider} = {_fmt(value)}", i != start)
+        )
     for i, (_, _, summary) in enumerate(frames):
         hidden = " hidden" if i != start else ""
         parts.append(f'<div class="rlbook-summary"{hidden}>{summary}</div>')
     values = " ".join(html.escape(_fmt(v)) for v, _, _ in frames)
     parts.append(
         f'<label class="rlbook-slider">{html.escape(slider)} = '
-        f'<output>{html.escape(_fmt(frames[start][0]))}</output> '
+        f"<output>{html.escape(_fmt(frames[start][0]))}</output> "
         f'<input type="range" min="0" max="{len(frames) - 1}" step="1" '
         f'value="{start}" data-values="{values}" '
         f'aria-label="{html.escape(slider)}"></label>'
@@ -105,9 +108,16 @@ def _saved_state(model_id: str, state: dict[str, Any]) -> str | None:
     return '<div class="rlbook-explorer">' + "\n".join(body) + caption + "</div>"
 
 
-def static_widget_outputs(nb: dict[str, Any]) -> int:
+def static_widget_outputs(
+    nb: dict[str, Any], cache: dict[str, str] | None = None
+) -> int:
     """Replace every widget output of ``nb`` (in place) by static HTML; drop the
-    saved widget state. Returns the number of outputs replaced."""
+    saved widget state. Returns the number of outputs replaced.
+
+    ``cache`` maps a recipe (as sorted JSON) to its HTML, so that a build renders
+    each explorer's frames once for both editions.
+    """
+    cache = {} if cache is None else cache
     meta = nb.get("metadata", {})
     saved = meta.pop("widgets", {}).get("application/vnd.jupyter.widget-state+json", {})
     state = saved.get("state", {})
@@ -119,7 +129,10 @@ def static_widget_outputs(nb: dict[str, Any]) -> int:
                 continue
             recipe = data.get(RECIPE_MIME)
             if recipe is not None:
-                body = _from_recipe(recipe)
+                key = json.dumps(recipe, sort_keys=True)
+                if key not in cache:
+                    cache[key] = _from_recipe(recipe)
+                body = cache[key]
             else:
                 mid = data[WIDGET_VIEW].get("model_id", "")
                 body = _saved_state(mid, state) or (

@@ -96,7 +96,11 @@ def check_cell_indices(cells: list[dict[str, Any]]) -> set[int]:
             found.add(i)
         if "solution" in _tags(cell):
             nxt = next(
-                (j for j in range(i + 1, len(cells)) if cells[j]["cell_type"] == "code"),
+                (
+                    j
+                    for j in range(i + 1, len(cells))
+                    if cells[j]["cell_type"] == "code"
+                ),
                 None,
             )
             if nxt is not None and "solution" not in _tags(cells[nxt]):
@@ -116,7 +120,9 @@ def _stub_solutions(nb: dict[str, Any], name: str) -> dict[str, Any]:
             cell["source"] = _strip_solution(src, where)
             cell["outputs"], cell["execution_count"] = [], None
         elif BEGIN in src or END in src:
-            raise ValueError(f"{where}: has solution markers but is not tagged solution")
+            raise ValueError(
+                f"{where}: has solution markers but is not tagged solution"
+            )
     return nb
 
 
@@ -160,7 +166,9 @@ def _structure_findings(name: str, cells: list[dict[str, Any]]) -> list[str]:
         found.append(f"{name}: the first cell must be a Markdown '# title'")
     counts = [c.get("execution_count") for c in cells if c.get("cell_type") == "code"]
     if any(c is None for c in counts):
-        found.append(f"{name}: {sum(c is None for c in counts)} code cells not executed")
+        found.append(
+            f"{name}: {sum(c is None for c in counts)} code cells not executed"
+        )
     ran = [c for c in counts if c is not None]
     if ran != list(range(1, len(ran) + 1)):
         found.append(f"{name}: execution counts {ran[:8]} are not 1, 2, 3, ...")

@@ -131,7 +131,7 @@ def _front_page(chapters: dict[str, dict[str, Any]], edition: str) -> str:
     return "\n".join(lines)
 
 
-def _conf(edition: str, output_folder: Path) -> str:
+def _conf(edition: str) -> str:
     settings: dict[str, Any] = {
         "project": "rlbook",
         "author": "rlbook",
@@ -140,7 +140,6 @@ def _conf(edition: str, output_folder: Path) -> str:
         "extensions": ["myst_nb"],
         "exclude_patterns": ["_build", "**.ipynb_checkpoints"],
         "nb_execution_mode": "off",
-        "nb_output_folder": str(output_folder),
         "nb_ipywidgets_js": {},
         "nb_merge_streams": True,
         "nb_code_prompt_show": "Show solution",
@@ -180,14 +179,17 @@ def _conf(edition: str, output_folder: Path) -> str:
 
 
 def _stage(
-    src: Path, chapters: dict[str, dict[str, Any]], edition: str, tmp: Path
+    src: Path,
+    chapters: dict[str, dict[str, Any]],
+    edition: str,
+    frames: dict[str, str],
 ) -> None:
     import nbformat
 
     (src / "_static").mkdir(parents=True)
     for asset in sorted(_STATIC.iterdir()):
         shutil.copyfile(asset, src / "_static" / asset.name)
-    (src / "conf.py").write_text(_conf(edition, tmp / "jupyter_execute" / edition), encoding="utf-8")
+    (src / "conf.py").write_text(_conf(edition), encoding="utf-8")
     (src / "index.md").write_text(_front_page(chapters, edition), encoding="utf-8")
     for stem, nb in chapters.items():
         if edition == "student":
@@ -197,7 +199,7 @@ def _stage(
             for cell in page["cells"]:
                 if "solution" in cell.get("metadata", {}).get("tags", []):
                     cell["metadata"]["tags"] = [*cell["metadata"]["tags"], "hide-input"]
-        static_widget_outputs(page)
+        static_widget_outputs(page, frames)
         nbformat.write(nbformat.from_dict(page), src / f"{stem}.ipynb")
 
 
@@ -237,7 +239,9 @@ def _mathjax_tree() -> Path:
         ) from err
     static = Path(jupyter_server_mathjax.__file__).parent / "static"
     if not (static / "MathJax.js").is_file():
-        raise RuntimeError(f"no MathJax.js in the jupyter-server-mathjax package {static}")
+        raise RuntimeError(
+            f"no MathJax.js in the jupyter-server-mathjax package {static}"
+        )
     return static
 
 
@@ -318,14 +322,19 @@ def build_site(
     students = {s: student_version(nb, f"{s}.ipynb") for s, nb in chapters.items()}
     out.parent.mkdir(parents=True, exist_ok=True)
     warnings: list[str] = []
+    frames: dict[str, str] = {}  # explorer recipe -> HTML, shared by the editions
     with tempfile.TemporaryDirectory(prefix=".rlbook-", dir=out.parent) as tmp:
         tmp_path, new = Path(tmp), Path(tmp) / "out"
         new.mkdir()
         for edition in EDITIONS:
             src = tmp_path / "src" / edition
-            _stage(src, chapters, edition, tmp_path)
-            warnings += _sphinx(src, new / edition, tmp_path / "doctrees" / edition)
-            _finish(new / edition, chapters, edition)
+            _stage(src, chapters, edition, frames)
+            # myst-nb writes beside the output folder (jupyter_execute/): keep it
+            # out of the build
+            html = tmp_path / "html" / edition / edition
+            warnings += _sphinx(src, html, tmp_path / "doctrees" / edition)
+            _finish(html, chapters, edition)
+            os.replace(html, new / edition)
         (new / "notebooks").mkdir()
         for stem, nb in students.items():
             nbformat.write(nbformat.from_dict(nb), new / "notebooks" / f"{stem}.ipynb")

@@ -190,7 +190,9 @@ def explorer_from_recipe(recipe: dict[str, Any]) -> FigureExplorer:
     """Make the explorer a recipe describes, at the recipe's slider values."""
     module, _, name = str(recipe.get("factory", "")).partition(":")
     if not module.startswith("rlbook.") or not name:
-        raise ValueError(f"recipe factory must be 'rlbook.module:function', got {module!r}")
+        raise ValueError(
+            f"recipe factory must be 'rlbook.module:function', got {module!r}"
+        )
     factory = getattr(importlib.import_module(module), name)
     explorer = factory(**recipe.get("kwargs", {}))
     for key, value in recipe.get("values", {}).items():

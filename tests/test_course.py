@@ -1,0 +1,204 @@
+"""rlbook.course without Sphinx: the student transformation, its errors, the
+command line's errors and the chapter headers the front page reads."""
+
+import json
+from pathlib import Path
+
+import nbformat
+import pytest
+
+from rlbook.course import (
+    build_site,
+    chapter_info,
+    check_cell_indices,
+    main,
+    notebook_findings,
+    student_page,
+    student_version,
+)
+
+ROOT = Path(__file__).parents[1]
+NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
+
+
+def _exercise_nb(solution_source, check="checks.check_f(f)\n"):
+    nb = nbformat.v4.new_notebook()
+    sol = nbformat.v4.new_code_cell(solution_source, execution_count=1)
+    sol.metadata["tags"] = ["solution"]
+    sol.outputs = [nbformat.v4.new_output("stream", name="stdout", text="42\n")]
+    chk = nbformat.v4.new_code_cell(check, execution_count=2)
+    chk.outputs = [nbformat.v4.new_output("stream", name="stdout", text="passed\n")]
+    plain = nbformat.v4.new_code_cell("print(3)", execution_count=3)
+    plain.outputs = [nbformat.v4.new_output("stream", name="stdout", text="3\n")]
+    nb.cells = [nbformat.v4.new_markdown_cell("# T"), sol, chk, plain]
+    nb.metadata["widgets"] = {"state": {}}
+    return nb
+
+
+SOLVED = "def f(x):\n    ### BEGIN SOLUTION\n    return 42 * x\n    ### END SOLUTION\n"
+
+
+def test_student_version_stubs_solutions_and_clears_outputs():
+    nb = _exercise_nb(SOLVED)
+    student = student_version(nb, "01_x.ipynb")
+    src = student["cells"][1]["source"]
+    assert src.startswith("def f") and "42" not in src
+    assert "    raise NotImplementedError" in src
+    assert all(c.get("outputs", []) == [] for c in student["cells"])
+    assert "widgets" not in student["metadata"]
+    assert nb.cells[1].outputs, "the course notebook itself is untouched"
+
+
+def test_student_page_keeps_outputs_except_solution_and_check_cells():
+    page = student_page(_exercise_nb(SOLVED), "01_x.ipynb")
+    assert page["cells"][1]["outputs"] == [] and page["cells"][2]["outputs"] == []
+    assert page["cells"][3]["outputs"][0]["text"] == "3\n"
+    assert "raise NotImplementedError" in page["cells"][1]["source"]
+
+
+def test_check_cells_are_after_solutions_or_call_a_checker():
+    nb = _exercise_nb(SOLVED, check="x = 1")
+    nb.cells.append(nbformat.v4.new_code_cell("checks.check_g(g)"))
+    assert check_cell_indices(nb.cells) == {2, 4}
+
+
+@pytest.mark.parametrize(
+    "source, match",
+    [
+        ("def f(x):\n    return 42\n", "cell 1: tagged solution but has no"),
+        ("x = 1\n### END SOLUTION\n", "cell 1: '### END SOLUTION' without"),
+        ("### BEGIN SOLUTION\nx = 1\n", "cell 1: a solution region is not closed"),
+        (
+            "### BEGIN SOLUTION\n### BEGIN SOLUTION\nx\n### END SOLUTION\n"
+            "### END SOLUTION\n",
+            "cell 1: '### BEGIN SOLUTION' inside another",
+        ),
+    ],
+    ids=["no-markers", "end-without-begin", "unclosed", "nested"],
+)
+def test_broken_solution_markers_are_errors(source, match):
+    nb = _exercise_nb(source)
+    for make in (student_version, student_page):
+        with pytest.raises(ValueError, match="03_ch.ipynb " + match):
+            make(nb, "03_ch.ipynb")
+
+
+def test_markers_outside_a_solution_cell_are_an_error():
+    nb = _exercise_nb(SOLVED)
+    nb.cells[3].source = "### BEGIN SOLUTION\nx = 1\n### END SOLUTION\n"
+    with pytest.raises(ValueError, match="cell 3: has solution markers but is not"):
+        student_version(nb, "n.ipynb")
+
+
+def test_two_regions_in_one_cell():
+    src = (
+        SOLVED
+        + "def g():\n    ### BEGIN SOLUTION\n    return 7\n    ### END SOLUTION\n"
+    )
+    out = student_version(_exercise_nb(src))["cells"][1]["source"]
+    assert out.count("raise NotImplementedError") == 2 and "7" not in out
+
+
+def _bad_notebook(tmp_path):
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [
+        nbformat.v4.new_code_cell("print(1)", execution_count=2),
+        nbformat.v4.new_code_cell("x = 1", execution_count=None),
+        nbformat.v4.new_code_cell("### BEGIN SOLUTION\nx = 2\n", execution_count=3),
+        nbformat.v4.new_code_cell("x = 3\n### END SOLUTION\n", execution_count=4),
+    ]
+    nb.cells[0].outputs = [
+        nbformat.v4.new_output("stream", name="stderr", text="warning in /tmp/x.py\n"),
+        nbformat.v4.new_output("error", ename="ValueError", evalue="", traceback=[]),
+        nbformat.v4.new_output(
+            "execute_result", data={"text/plain": "<obj at 0x7f00deadbeef>"}
+        ),
+    ]
+    nb.cells[1].metadata["tags"] = ["solutoin"]
+    nb.cells[3].metadata["tags"] = ["solution"]
+    path = tmp_path / "99_bad.ipynb"
+    nbformat.write(nb, path)
+    return path
+
+
+def test_findings_catch_every_problem(tmp_path):
+    found = "\n".join(notebook_findings(_bad_notebook(tmp_path)))
+    for expected in [
+        "first cell must be a Markdown",
+        "not executed",
+        "execution counts",
+        "unknown tags ['solutoin']",
+        "stored error ValueError",
+        "stderr output",
+        "absolute path",
+        "memory address",
+        "cell 2: has ### BEGIN SOLUTION but is not tagged solution",
+        "cell 3: '### END SOLUTION' without a '### BEGIN SOLUTION'",
+    ]:
+        assert expected in found
+
+
+def test_findings_of_a_file_that_is_not_a_notebook(tmp_path):
+    bad = tmp_path / "01_x.ipynb"
+    bad.write_text("{not json", encoding="utf-8")
+    assert "01_x.ipynb: not a readable notebook" in notebook_findings(bad)[0]
+
+
+def test_check_command_exit_status(tmp_path, capsys):
+    assert main(["check", "--notebooks", str(ROOT / "notebooks")]) == 0
+    _bad_notebook(tmp_path)
+    assert main(["check", "--notebooks", str(tmp_path)]) == 1
+    assert "findings in 1 notebooks" in capsys.readouterr().out
+
+
+def test_check_of_a_missing_folder_fails_clearly(capsys):
+    assert main(["check", "--notebooks", "/nonexistent"]) == 2
+    assert (
+        "error: --notebooks '/nonexistent': no such folder" in capsys.readouterr().err
+    )
+
+
+def test_check_of_a_folder_without_notebooks_fails(tmp_path, capsys):
+    assert main(["check", "--notebooks", str(tmp_path)]) == 2
+    assert "no .ipynb files" in capsys.readouterr().err
+
+
+def test_build_refuses_a_folder_that_is_not_a_build(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    before = sorted(p.name for p in ROOT.iterdir())
+    assert main(["build", "--out", "."]) == 2
+    err = capsys.readouterr().err
+    assert "error: out: '.' holds other files and is not a previous build" in err
+    assert sorted(p.name for p in ROOT.iterdir()) == before
+    with pytest.raises(ValueError, match="holds other files"):
+        build_site(ROOT / "notebooks", ROOT / "rlbook")
+
+
+def test_build_refuses_an_output_path_that_is_a_file(tmp_path):
+    target = tmp_path / "site.html"
+    target.write_text("x", encoding="utf-8")
+    with pytest.raises(ValueError, match="site.html' is a file, not a folder"):
+        build_site(ROOT / "notebooks", target)
+    assert target.read_text(encoding="utf-8") == "x"
+
+
+def test_build_errors_before_sphinx_runs(tmp_path):
+    with pytest.raises(ValueError, match="notebooks: no NN_\\*.ipynb files"):
+        build_site(tmp_path, tmp_path / "out")
+    with pytest.raises(ValueError, match="is not a folder"):
+        build_site(tmp_path / "missing", tmp_path / "out")
+    (tmp_path / "01_broken.ipynb").write_text('{"cells": [', encoding="utf-8")
+    with pytest.raises(ValueError, match="01_broken.ipynb is not a readable notebook"):
+        build_site(tmp_path, tmp_path / "out")
+    nbformat.write(_exercise_nb("x = 1\n"), tmp_path / "01_broken.ipynb")
+    with pytest.raises(ValueError, match="01_broken.ipynb cell 1: tagged solution"):
+        build_site(tmp_path, tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_front_page_reads_every_chapter_header(path):
+    info = chapter_info(json.loads(path.read_text(encoding="utf-8")))
+    assert info["title"].startswith("Chapter ")
+    assert info["summary"].startswith("You can ") and len(info["summary"]) < 260
+    assert info["runtime"].startswith("Runs in about ")

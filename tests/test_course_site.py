@@ -1,0 +1,308 @@
+"""The book sites built from the real chapters: structure, links, offline pages,
+no answer in the student edition, explorers, determinism (one build per session
+in ``_book.book()``, one more for determinism)."""
+
+import json
+import re
+from html.parser import HTMLParser
+from urllib.parse import unquote, urlsplit
+
+import pytest
+from _book import ROOT, book
+
+from rlbook.course import build_site, chapter_info, check_cell_indices
+from rlbook.widgets import RECIPE_MIME
+
+NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
+EDITIONS = ("student", "instructor")
+WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
+
+
+class Page(HTMLParser):
+    """Tags with their attributes, and the text, of one HTML page."""
+
+    def __init__(self, text):
+        super().__init__(convert_charrefs=True)
+        self.tags, self.chunks, self._skip = [], [], 0
+        self.feed(text)
+        self.text = "".join(self.chunks)
+
+    def handle_starttag(self, tag, attrs):
+        self.tags.append((tag, dict(attrs)))
+        if tag in ("script", "style"):
+            self._skip += 1
+
+    def handle_endtag(self, tag):
+        if tag in ("script", "style"):
+            self._skip = max(0, self._skip - 1)
+
+    def handle_data(self, data):
+        if not self._skip:
+            self.chunks.append(data)
+
+
+def course(path):
+    return json.loads(path.read_text(encoding="utf-8"))
+
+
+def src(cell):
+    return "".join(cell["source"])
+
+
+def pages(edition):
+    """The site's pages (not the theme's template files under _static/)."""
+    site = book()["out"] / edition
+    return sorted(p for p in site.rglob("*.html") if "_static" not in p.parts)
+
+
+def page_of(edition, path):
+    html = (book()["out"] / edition / f"{path.stem}.html").read_text(encoding="utf-8")
+    return Page(html)
+
+
+def answer_lines(nb, min_len=12):
+    """Lines of the solution regions of a course notebook that appear nowhere else
+    in it (neither in another cell nor outside the regions)."""
+    lines, elsewhere = [], []
+    for cell in nb["cells"]:
+        parts = src(cell).split("### BEGIN SOLUTION")
+        if "solution" not in cell["metadata"].get("tags", []):
+            elsewhere.append(src(cell))
+            continue
+        elsewhere.append(parts[0])
+        for region in parts[1:]:
+            body, _, after = region.partition("### END SOLUTION")
+            elsewhere.append(after)
+            lines += [
+                ln.strip() for ln in body.splitlines() if len(ln.strip()) >= min_len
+            ]
+    rest = "\n".join(elsewhere)
+    return [ln for ln in lines if ln not in rest]
+
+
+def check_output_lines(nb):
+    lines = []
+    for i in check_cell_indices(nb["cells"]):
+        for out in nb["cells"][i].get("outputs", []):
+            text = "".join(out.get("text", "")) + "".join(
+                out.get("data", {}).get("text/plain", "")
+            )
+            lines += [ln.strip() for ln in text.splitlines() if len(ln.strip()) >= 12]
+    return lines
+
+
+def test_build_is_clean():
+    assert book()["warnings"] == []
+    out = book()["out"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        ".rlbook-build",
+        "data",
+        "instructor",
+        "notebooks",
+        "student",
+    ]
+
+
+@pytest.mark.parametrize("edition", EDITIONS)
+def test_site_structure(edition):
+    site = book()["out"] / edition
+    names = {p.name for p in site.glob("*.html")}
+    assert {"index.html", "search.html", "genindex.html"} <= names
+    assert {f"{p.stem}.html" for p in NOTEBOOKS} <= names
+    assert (site / "searchindex.js").is_file()
+    mathjax = site / "_static" / "mathjax"
+    assert (mathjax / "MathJax.js").is_file()
+    woff = mathjax / "fonts" / "HTML-CSS" / "STIX-Web" / "woff"
+    for font in ("DoubleStruck-Regular", "Script-Regular", "Main-Regular"):
+        assert (woff / f"STIXMathJax_{font}.woff").is_file(), font  # mathbb, mathcal
+
+
+@pytest.mark.parametrize("edition", EDITIONS)
+def test_front_page_lists_every_chapter_with_summary_and_runtime(edition):
+    front = Page((book()["out"] / edition / "index.html").read_text(encoding="utf-8"))
+    text = " ".join(front.text.split())
+    hrefs = [a.get("href", "") for t, a in front.tags if t == "a"]
+    for path in NOTEBOOKS:
+        info = chapter_info(course(path))
+        summary = " ".join(re.sub(r"[`$*]", "", info["summary"]).split())[:40]
+        assert info["title"] in text and info["runtime"] in text
+        assert summary.split(" ")[2] in text  # the summary's words (math is typeset)
+        assert f"{path.stem}.html" in hrefs
+    assert f"{edition} edition" in text
+
+
+@pytest.mark.parametrize("edition", EDITIONS)
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_chapter_page(edition, path):
+    page = page_of(edition, path)
+    title = chapter_info(course(path))["title"]
+    heading = next(t for t, _ in page.tags if t == "title")
+    assert heading and title in page.text
+    raw = (book()["out"] / edition / f"{path.stem}.html").read_text(encoding="utf-8")
+    assert f"<title>{title}" in raw.replace("&#8212;", "—")
+    assert 'src="_static/mathjax/MathJax.js?config=' in raw
+    assert "window.MathJax" not in raw and "MathJax.Hub.Config" in raw
+    assert "require.js" not in raw and WIDGET_VIEW not in raw
+    hrefs = {a.get("href", "") for t, a in page.tags if t == "a"}
+    assert f"_sources/{path.stem}.ipynb" in hrefs  # the download button
+    classes = " ".join(a.get("class", "") for t, a in page.tags)
+    assert "prev-next" in raw or "prev" in classes  # previous / next
+    assert "bd-toc" in classes or "page-toc" in classes  # in-page outline
+    assert "theme-switch" in raw  # light / dark
+
+
+@pytest.mark.parametrize("edition", EDITIONS)
+def test_every_local_link_resolves(edition):
+    site = book()["out"] / edition
+    missing = []
+    for html in pages(edition):
+        for _tag, attrs in Page(html.read_text(encoding="utf-8")).tags:
+            for key in ("href", "src"):
+                url = attrs.get(key)
+                if not url or url.startswith(("#", "data:", "mailto:")):
+                    continue
+                parts = urlsplit(url)
+                if parts.scheme or parts.netloc:
+                    continue
+                target = (html.parent / unquote(parts.path)).resolve()
+                if not target.exists():
+                    missing.append(f"{html.relative_to(site)}: {url}")
+    assert missing == []
+
+
+REMOTE = re.compile(r"^(https?:)?//", re.I)
+CSS_REMOTE = re.compile(
+    r"(url\(\s*['\"]?(https?:)?//|@import\s+['\"]?(url\()?\s*['\"]?(https?:)?//)"
+)
+
+
+@pytest.mark.parametrize("edition", EDITIONS)
+def test_no_page_loads_anything_remote(edition):
+    site = book()["out"] / edition
+    found = []
+    for html in pages(edition):
+        text = html.read_text(encoding="utf-8")
+        for tag, attrs in Page(text).tags:
+            urls = [attrs.get("src"), attrs.get("data"), attrs.get("poster")]
+            if tag == "link":
+                urls.append(attrs.get("href"))
+            if tag in ("img", "source"):
+                urls += [u.split()[0] for u in attrs.get("srcset", "").split(",") if u]
+            found += [
+                f"{html.name}: <{tag}> {u}" for u in urls if u and REMOTE.match(u)
+            ]
+            if CSS_REMOTE.search(attrs.get("style", "")):
+                found.append(f"{html.name}: <{tag} style> remote url")
+        for style in re.findall(r"<style[^>]*>(.*?)</style>", text, re.S):
+            if CSS_REMOTE.search(style):
+                found.append(f"{html.name}: <style> remote url")
+    for css in site.rglob("*.css"):
+        if CSS_REMOTE.search(
+            re.sub(r"/\*.*?\*/", "", css.read_text(encoding="utf-8"), flags=re.S)
+        ):
+            found.append(f"{css.relative_to(site)}: remote url()")
+    assert found == []
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_student_site_shows_no_answer_and_no_check_output(path):
+    nb = course(path)
+    site = book()["out"] / "student"
+    text = page_of("student", path).text
+    answers = answer_lines(nb)
+    assert answers, "every chapter has exercises"
+    leaks = [ln for ln in answers if ln in text]
+    assert leaks == []
+    checks = check_output_lines(nb)
+    assert [ln for ln in checks if ln in text] == []
+    assert "raise NotImplementedError" in text
+    search = (site / "searchindex.js").read_text(encoding="utf-8")
+    assert [ln for ln in answers if json.dumps(ln)[1:-1] in search] == []
+    download = json.loads((site / "_sources" / path.name).read_text(encoding="utf-8"))
+    code = "\n".join(src(c) for c in download["cells"])
+    assert [ln for ln in answers if ln in code] == []
+    assert all(c.get("outputs", []) == [] for c in download["cells"])
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_instructor_site_folds_the_solutions(path):
+    nb = course(path)
+    raw = (book()["out"] / "instructor" / f"{path.stem}.html").read_text(
+        encoding="utf-8"
+    )
+    text = page_of("instructor", path).text
+    assert all(ln in text for ln in answer_lines(nb))
+    assert all(ln in text for ln in check_output_lines(nb))
+    n_solutions = sum("solution" in c["metadata"].get("tags", []) for c in nb["cells"])
+    assert raw.count("Show solution") >= n_solutions
+    assert raw.count("<details") >= n_solutions
+    download = (book()["out"] / "instructor" / "_sources" / path.name).read_bytes()
+    assert download == path.read_bytes()
+
+
+def explorer_outputs(nb):
+    return [
+        out.get("data", {})
+        for cell in nb["cells"]
+        for out in cell.get("outputs", [])
+        if WIDGET_VIEW in out.get("data", {})
+    ]
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_explorers_are_static_figures_or_scrubbers(path):
+    outputs = explorer_outputs(course(path))
+    raw = (book()["out"] / "student" / f"{path.stem}.html").read_text(encoding="utf-8")
+    page = Page(raw)
+    boxes = [
+        a
+        for t, a in page.tags
+        if t == "div" and "rlbook-explorer" in a.get("class", "")
+    ]
+    assert len(boxes) == len(outputs)
+    ranges = [
+        a
+        for t, a in page.tags
+        if t == "input" and a.get("type") == "range" and "data-values" in a
+    ]
+    sliders = [d for d in outputs if (d.get(RECIPE_MIME) or {}).get("slider")]
+    assert len(ranges) == len(sliders)
+    for r, d in zip(ranges, sliders, strict=True):
+        assert int(r["max"]) + 1 == len(d[RECIPE_MIME]["frames"]) >= 10
+    if outputs:
+        assert "data:image/png;base64," in raw and "interactive in JupyterLab" in raw
+
+
+def test_student_notebooks_and_data_beside_them():
+    out = book()["out"]
+    for path in NOTEBOOKS:
+        student = json.loads(
+            (out / "notebooks" / path.name).read_text(encoding="utf-8")
+        )
+        assert student == json.loads(
+            (out / "student" / "_sources" / path.name).read_text(encoding="utf-8")
+        )
+        for rel in re.findall(r"\.\./data/[\w.]+", path.read_text(encoding="utf-8")):
+            assert (out / "notebooks" / rel).resolve().is_file(), rel
+
+
+def test_two_builds_are_identical_and_replace_the_folder(tmp_path):
+    first = book()["out"]
+    again = tmp_path / "again"
+    again.mkdir()
+    (again / ".rlbook-build").write_text("rlbook course build\n", encoding="utf-8")
+    (again / "stale.html").write_text("old", encoding="utf-8")
+    build_site(ROOT / "notebooks", again)
+    assert not (again / "stale.html").exists()
+    a = {p.relative_to(first): p for p in first.rglob("*") if p.is_file()}
+    b = {p.relative_to(again): p for p in again.rglob("*") if p.is_file()}
+    assert sorted(a) == sorted(b)
+    differ = [str(k) for k in sorted(a) if a[k].read_bytes() != b[k].read_bytes()]
+    assert differ == []
+    leaks = [
+        str(k)
+        for k in sorted(a)
+        if k.suffix in (".html", ".js", ".ipynb")
+        and str(first.parent) in a[k].read_text(encoding="utf-8", errors="replace")
+    ]
+    assert leaks == []

@@ -28,6 +28,16 @@ EDITIONS = ("student", "instructor")
 MARKER = ".rlbook-build"
 _STATIC = Path(__file__).parent / "static"
 _MATHJAX = "mathjax/MathJax.js?config=TeX-AMS-MML_HTMLorMML-full,Safe"
+_TEX_FONT_SELECTORS = [
+    *(
+        f'[class="MJX-tex-{v}"]'
+        for v in ("oldstyle", "oldstyle-bold", "caligraphic", "caligraphic-bold")
+    ),
+    *(
+        f'[mathvariant="{v}"]'
+        for v in ("double-struck", "script", "fraktur", "bold-script", "bold-fraktur")
+    ),
+]
 _BOOK = "rlbook — reinforcement learning, chapter by chapter"
 
 
@@ -150,6 +160,13 @@ def _conf(edition: str) -> str:
         "mathjax3_config": None,
         "mathjax2_config": {
             "tex2jax": {"processEscapes": True},
+            # the hidden MathML for screen readers asks for TeX fonts by variant;
+            # the package ships only STIX-Web, which the visible math uses
+            "NativeMML": {
+                "styles": {
+                    sel: {"font-family": "inherit"} for sel in _TEX_FONT_SELECTORS
+                }
+            },
             "HTML-CSS": {
                 "availableFonts": ["STIX-Web"],
                 "preferredFont": "STIX-Web",
@@ -166,6 +183,7 @@ def _conf(edition: str) -> str:
             "navigation_with_keys": True,
         },
         "html_static_path": ["_static"],
+        "html_favicon": "_static/favicon.svg",
         "html_css_files": ["rlbook.css"],
         "html_js_files": ["rlbook-explorer.js"],
         "html_sourcelink_suffix": "",

@@ -202,3 +202,62 @@ def test_front_page_reads_every_chapter_header(path):
     assert info["title"].startswith("Chapter ")
     assert info["summary"].startswith("You can ") and len(info["summary"]) < 260
     assert info["runtime"].startswith("Runs in about ")
+
+
+def test_widget_outputs_without_a_recipe_show_their_saved_figure():
+    import base64
+
+    from rlbook.course.book_widgets import static_widget_outputs
+
+    png = b"\x89PNG fake"
+    nb = nbformat.v4.new_notebook()
+    cell = nbformat.v4.new_code_cell("explorer", execution_count=1)
+    view = {"version_major": 2, "version_minor": 0, "model_id": "box"}
+    cell.outputs = [
+        nbformat.v4.new_output(
+            "execute_result",
+            data={
+                "application/vnd.jupyter.widget-view+json": view,
+                "text/plain": "x(a=1)",
+            },
+        ),
+        nbformat.v4.new_output(
+            "execute_result",
+            data={
+                "application/vnd.jupyter.widget-view+json": {**view, "model_id": "?"},
+                "text/plain": "w",
+            },
+        ),
+    ]
+    nb.cells = [cell]
+
+    def model(name, **state):
+        return {"model_name": name, "state": state}
+
+    image = model("ImageModel", format="png")
+    image["buffers"] = [
+        {
+            "encoding": "base64",
+            "path": ["value"],
+            "data": base64.b64encode(png).decode(),
+        }
+    ]
+    nb.metadata["widgets"] = {
+        "application/vnd.jupyter.widget-state+json": {
+            "state": {
+                "box": model(
+                    "VBoxModel", children=["IPY_MODEL_s", "IPY_MODEL_i", "IPY_MODEL_h"]
+                ),
+                "s": model("FloatSliderModel", description="a", value=1.0),
+                "i": image,
+                "h": model("HTMLModel", value="G = 1.000"),
+            }
+        }
+    }
+    assert static_widget_outputs(nb) == 2
+    first, second = (o["data"] for o in nb.cells[0].outputs)
+    assert set(first) == {"text/html", "text/plain"} and "widgets" not in nb.metadata
+    assert base64.b64encode(png).decode() in first["text/html"]
+    assert "G = 1.000" in first["text/html"]
+    assert "a = 1.00; interactive in JupyterLab" in first["text/html"]
+    assert "interactive in JupyterLab" in second["text/html"]

@@ -123,3 +123,72 @@ def test_plots_reexports_the_shared_moving_average():
     from rlbook import plots, stats
 
     assert plots.moving_average is stats.moving_average
+
+
+def test_explorer_recipe_is_json_and_rebuilds_the_same_figure():
+    import json
+
+    from rlbook.widgets import RECIPE_MIME, explorer_from_recipe, render_frames
+
+    g = gridworld_gamma_explorer(example_3_5(), gamma=0.9)
+    bundle = g._repr_mimebundle_()
+    recipe = bundle[RECIPE_MIME]
+    assert "application/vnd.jupyter.widget-view+json" in bundle
+    assert json.loads(json.dumps(recipe)) == recipe  # plain JSON, no image bytes
+    assert recipe["slider"] == "gamma" and 0.9 in recipe["frames"]
+    assert 10 <= len(recipe["frames"]) <= 13
+    assert explorer_from_recipe(recipe).image.value == g.image.value
+    frames = render_frames(recipe)
+    assert [v for v, _, _ in frames] == recipe["frames"]
+    at = recipe["frames"].index(0.9)
+    assert frames[at][1] == g.image.value and "max v* = 24.42" in frames[at][2]
+    assert len({png for _, png, _ in frames}) == len(frames)
+
+
+def test_multi_slider_recipe_has_one_frame():
+    from rlbook.widgets import RECIPE_MIME, cliff_td_explorer, render_frames
+
+    ex = cliff_td_explorer(runs=1, episodes=20)
+    recipe = ex._repr_mimebundle_()[RECIPE_MIME]
+    assert recipe["slider"] is None and recipe["frames"] == []
+    assert recipe["values"] == {"alpha": 0.5, "epsilon": 0.1}
+    ((value, png, text),) = render_frames(recipe)
+    assert value is None and png == ex.image.value and text == ex.summary.value
+
+
+def test_recipe_factory_must_be_rlbook():
+    from rlbook.widgets import explorer_from_recipe
+
+    with pytest.raises(ValueError, match="recipe factory must be 'rlbook.module"):
+        explorer_from_recipe({"factory": "os:system", "kwargs": {}})
+
+
+def test_discount_explorer_ends_at_the_fall():
+    from rlbook.widgets import ROBOT_EPISODE
+
+    d = discount_explorer(gamma=0.5)
+    assert ROBOT_EPISODE[-1] == -1 and set(ROBOT_EPISODE[:-1]) == {1}
+    ax = d.figure.axes[0]
+    assert ax.get_xlim()[1] < len(ROBOT_EPISODE)  # nothing drawn after the fall
+    assert any(line.get_label() == "episode ends" for line in ax.get_lines())
+    with pytest.raises(ValueError, match="rewards must be finite"):
+        discount_explorer([1.0, float("nan")])
+
+
+def test_explorer_labels_fit_in_the_figure():
+    g = gridworld_gamma_explorer(example_3_5(), gamma=0.9)
+    for ex in (discount_explorer(), g):
+        fig = ex.figure
+        assert fig.get_layout_engine() is not None  # constrained layout
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        renderer = canvas.get_renderer()
+        box = fig.bbox
+        for ax in fig.axes:
+            for label in (ax.xaxis.label, ax.yaxis.label, ax.title):
+                if label.get_text():
+                    ext = label.get_window_extent(renderer)
+                    assert box.x0 - 1 <= ext.x0 and ext.x1 <= box.x1 + 1
+                    assert box.y0 - 1 <= ext.y0 and ext.y1 <= box.y1 + 1

@@ -64,13 +64,13 @@ def _is_solution(cell) -> bool:
 def test_only_solution_cells_fail(path):
     nb = executed()[path.name]
     failed = [
-        f"cell {i}: {o.ename}: {o.evalue}"[:160]
+        f"cell {i}: {o.ename}: {o.evalue}"[:200]
         for i, c in enumerate(nb.cells)
         if c.cell_type == "code" and not _is_solution(c)
         for o in c.outputs
         if o.output_type == "error"
     ]
-    assert failed == []
+    assert not failed, f"{path.name}: cells that fail:\n" + "\n".join(failed)
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
@@ -81,4 +81,6 @@ def test_check_cells_print_one_not_attempted_line(path):
         lines = _lines(nb.cells[i])
         if len(lines) != 1 or "not attempted yet" not in lines[0]:
             wrong.append(f"cell {i}: {lines[:3]}"[:200])
-    assert wrong == []
+    assert not wrong, f"{path.name}: check cells that do not print one line:\n" + (
+        "\n".join(wrong)
+    )

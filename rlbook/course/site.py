@@ -284,9 +284,10 @@ def _check_out(out: Path, notebooks: Path) -> None:
             f"(no {MARKER} in it); the build replaces its output folder as a whole, "
             "so give an empty or new folder, e.g. --out _build"
         )
-    nb = notebooks.resolve()
-    if out.resolve() == nb or out.resolve() in nb.parents:
-        raise ValueError(f"out: {str(out)!r} would replace the notebooks folder")
+    target = out.resolve()
+    for keep, what in ((notebooks.resolve(), "the notebooks"), (Path.cwd(), "this")):
+        if target == keep or target in keep.parents:
+            raise ValueError(f"out: {str(out)!r} would replace {what} folder")
 
 
 def _execute(chapters: dict[str, dict[str, Any]], folder: Path) -> None:

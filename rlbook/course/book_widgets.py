@@ -17,7 +17,7 @@ from typing import Any
 
 from rlbook.widgets import RECIPE_MIME, render_frames
 
-__all__ = ["WIDGET_VIEW", "static_widget_outputs"]
+__all__ = ["WIDGET_VIEW", "render_recipes", "static_widget_outputs"]
 
 WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
 _LIVE = "interactive in JupyterLab"
@@ -108,6 +108,30 @@ def _saved_state(model_id: str, state: dict[str, Any]) -> str | None:
     return '<div class="rlbook-explorer">' + "\n".join(body) + caption + "</div>"
 
 
+def _recipe_key(recipe: dict[str, Any]) -> str:
+    return json.dumps(recipe, sort_keys=True)
+
+
+def render_recipes(notebooks: list[dict[str, Any]], workers: int = 2) -> dict[str, str]:
+    """The HTML of every explorer recipe in ``notebooks``, by recipe key, rendered
+    in ``workers`` processes (matplotlib is the build's slowest part)."""
+    recipes = {
+        _recipe_key(r): r
+        for nb in notebooks
+        for cell in nb.get("cells", [])
+        for out in cell.get("outputs", [])
+        if (r := out.get("data", {}).get(RECIPE_MIME)) is not None
+    }
+    keys = sorted(recipes)
+    if workers <= 1 or len(keys) <= 1:
+        return {k: _from_recipe(recipes[k]) for k in keys}
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=min(workers, len(keys))) as pool:
+        html_parts = list(pool.map(_from_recipe, [recipes[k] for k in keys]))
+    return dict(zip(keys, html_parts, strict=True))
+
+
 def static_widget_outputs(
     nb: dict[str, Any], cache: dict[str, str] | None = None
 ) -> int:
@@ -129,7 +153,7 @@ def static_widget_outputs(
                 continue
             recipe = data.get(RECIPE_MIME)
             if recipe is not None:
-                key = json.dumps(recipe, sort_keys=True)
+                key = _recipe_key(recipe)
                 if key not in cache:
                     cache[key] = _from_recipe(recipe)
                 body = cache[key]

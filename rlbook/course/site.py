@@ -18,7 +18,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from rlbook.course.book_widgets import static_widget_outputs
+from rlbook.course.book_widgets import render_recipes, static_widget_outputs
 from rlbook.course.hygiene import _source, student_page, student_version
 
 __all__ = ["EDITIONS", "MARKER", "build_site", "chapter_info", "read_notebooks"]
@@ -341,7 +341,8 @@ def build_site(
     students = {s: student_version(nb, f"{s}.ipynb") for s, nb in chapters.items()}
     out.parent.mkdir(parents=True, exist_ok=True)
     warnings: list[str] = []
-    frames: dict[str, str] = {}  # explorer recipe -> HTML, shared by the editions
+    # explorer recipe -> HTML, rendered once for both editions
+    frames = render_recipes(list(chapters.values()))
     with tempfile.TemporaryDirectory(prefix=".rlbook-", dir=out.parent) as tmp:
         tmp_path, new = Path(tmp), Path(tmp) / "out"
         new.mkdir()

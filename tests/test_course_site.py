@@ -110,6 +110,8 @@ def test_site_structure(edition):
     assert {"index.html", "search.html", "genindex.html"} <= names
     assert {f"{p.stem}.html" for p in NOTEBOOKS} <= names
     assert (site / "searchindex.js").is_file()
+    css = (site / "_static" / "rlbook.css").read_text(encoding="utf-8")
+    assert "@media print" in css and "pre-wrap" in css  # printed code wraps
     mathjax = site / "_static" / "mathjax"
     assert (mathjax / "MathJax.js").is_file()
     woff = mathjax / "fonts" / "HTML-CSS" / "STIX-Web" / "woff"

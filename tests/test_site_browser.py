@@ -181,9 +181,12 @@ def test_every_student_page_loads_offline_with_math_typeset(server, browser):
     report = {}
     for name in names:
         failed = open_page(browser, base + name)
-        math = browser.js("document.querySelectorAll('span.math, div.math').length")
+        # Sphinx's math elements (MathJax's own output also has spans of class math)
+        source = "[...document.querySelectorAll('.math.notranslate')]"
+        math = browser.js(f"{source}.length")
         typeset = browser.js(
-            "document.querySelectorAll('.math .MathJax, .math .MathJax_Display').length"
+            f"{source}.filter(m => m.querySelector('.MathJax, .MathJax_Display'))"
+            ".length"
         )
         errors = browser.js(
             "document.querySelectorAll('.MathJax .merror, .MathJax_Error, .noError')"
@@ -195,7 +198,7 @@ def test_every_student_page_loads_offline_with_math_typeset(server, browser):
     for name, (_, math, typeset, errors, title) in report.items():
         assert "rlbook" in title, name
         if name != "index.html":
-            assert math > 0 and typeset > 0, (name, math, typeset)
+            assert math > 0 and typeset == math, (name, math, typeset)
             assert errors == 0, (name, errors)
 
 

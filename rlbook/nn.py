@@ -294,6 +294,9 @@ class MLP:
     params : dict
         ``"W1", "b1", ..., "WL", "bL"``: the layers' own arrays, so an optimiser
         updating them in place trains the network.
+    flat : ndarray
+        All parameters in one vector; every entry of ``params`` is a view of it
+        (update parameters in place; rebinding ``layer.W`` breaks the link).
 
     Examples
     --------
@@ -347,11 +350,27 @@ class MLP:
             if i == n_linear - 1 and self.out_init_scale != 1.0:
                 lin.W *= self.dtype.type(self.out_init_scale)
             self.layers.append(lin)
-            self.params[f"W{i + 1}"] = lin.W
-            self.params[f"b{i + 1}"] = lin.b
             if i < n_linear - 1:
                 self.layers.append(act_cls(name=f"{activation} after layer {i + 1}"))
+        self._flatten()
+
+    def _flatten(self) -> None:
+        """Move every weight into one contiguous vector ``self.flat`` and make the
+        layers' ``W`` and ``b`` views of it, so an optimiser, a target update or a
+        norm touches all parameters in one numpy operation."""
         self._linear = self.layers[::2]
+        total = sum(lin.W.size + lin.b.size for lin in self._linear)
+        self.flat = np.empty(total, dtype=self.dtype)
+        self.params = {}
+        o = 0
+        for k, lin in enumerate(self._linear, start=1):
+            for name in ("W", "b"):
+                arr = getattr(lin, name)
+                view = self.flat[o : o + arr.size].reshape(arr.shape)
+                view[...] = arr
+                setattr(lin, name, view)
+                self.params[f"{name}{k}"] = view
+                o += arr.size
 
     @property
     def n_in(self) -> int:
@@ -410,23 +429,19 @@ class MLP:
         """An independent network with the same sizes and a copy of the weights
         (how a target network starts)."""
         new = object.__new__(MLP)
-        new.sizes = list(self.sizes)
-        new.activation = self.activation
-        new.out_init_scale = self.out_init_scale
-        new.dtype = self.dtype
+        new.__dict__.update(self.__dict__)
         act_cls, _ = _ACTIVATIONS[self.activation]
-        new.layers, new.params = [], {}
+        new.sizes = list(self.sizes)
+        new.layers = []
         for layer in self.layers:
             if isinstance(layer, Linear):
                 lin = object.__new__(Linear)
                 lin.__dict__.update(layer.__dict__)
                 lin.W, lin.b = layer.W.copy(), layer.b.copy()
-                k = len(new.layers) // 2 + 1
-                new.params[f"W{k}"], new.params[f"b{k}"] = lin.W, lin.b
                 new.layers.append(lin)
             else:
                 new.layers.append(act_cls(name=layer.name))
-        new._linear = new.layers[::2]
+        new._flatten()
         return new
 
     def load_state(self, other: MLP, tau: float = 1.0) -> None:
@@ -444,12 +459,11 @@ class MLP:
         tau = _check_positive(tau, "tau", "load_state")
         if tau > 1:
             raise ValueError(f"load_state: tau must be in (0, 1], got {tau}")
-        for k, p in self.params.items():
-            if tau == 1.0:
-                np.copyto(p, other.params[k], casting="same_kind")
-            else:
-                p *= 1.0 - tau
-                p += tau * other.params[k]
+        if tau == 1.0:
+            np.copyto(self.flat, other.flat, casting="same_kind")
+        else:
+            self.flat *= 1.0 - tau
+            self.flat += tau * other.flat
 
     def save(self, path: str | Path) -> None:
         """Write sizes, activation and weights to ``path`` with ``np.savez``."""
@@ -541,8 +555,17 @@ class Adam:
         self.beta1, self.beta2 = float(betas[0]), float(betas[1])
         self.eps = _check_positive(eps, "eps", "Adam")
         self.t = 0
-        self.m = {k: np.zeros_like(p) for k, p in params.items()}
-        self.v = {k: np.zeros_like(p) for k, p in params.items()}
+        self._flat = _tiled_base(params)
+        if self._flat is not None:  # one vector holds every parameter (an MLP)
+            self._m = np.zeros_like(self._flat)
+            self._v = np.zeros_like(self._flat)
+            self._tmp = np.empty_like(self._flat)
+            self._g = np.empty_like(self._flat)
+            self.m = _views_like(params, self._m)
+            self.v = _views_like(params, self._v)
+        else:
+            self.m = {k: np.zeros_like(p) for k, p in params.items()}
+            self.v = {k: np.zeros_like(p) for k, p in params.items()}
 
     def step(self, grads: Mapping[str, np.ndarray]) -> None:
         """One update of every parameter from ``grads`` (same keys and shapes)."""
@@ -551,26 +574,78 @@ class Adam:
                 f"Adam.step: grads has keys {sorted(grads)}, "
                 f"expected {sorted(self.params)}"
             )
-        self.t += 1
-        b1, b2 = self.beta1, self.beta2
-        # bias corrections folded into the step size and eps
-        c1 = 1.0 - b1**self.t
-        c2 = np.sqrt(1.0 - b2**self.t)
-        step = self.lr * c2 / c1
-        eps = self.eps * c2
         for k, p in self.params.items():
-            g = grads[k]
-            if g.shape != p.shape:
+            if grads[k].shape != p.shape:
                 raise ValueError(
-                    f"Adam.step: grads[{k!r}] has shape {g.shape}, "
+                    f"Adam.step: grads[{k!r}] has shape {grads[k].shape}, "
                     f"params[{k!r}] has shape {p.shape}"
                 )
-            m, v = self.m[k], self.v[k]
-            m *= b1
-            m += (1.0 - b1) * g
-            v *= b2
-            v += (1.0 - b2) * (g * g)
-            p -= step * m / (np.sqrt(v) + eps)
+        self.t += 1
+        b1, b2 = self.beta1, self.beta2
+        # the bias corrections m / (1 - b1^t), v / (1 - b2^t) folded into the step
+        # size and eps (Python floats, so float32 parameters stay float32)
+        c2 = float(np.sqrt(1.0 - b2**self.t))
+        step = self.lr * c2 / (1.0 - b1**self.t)
+        eps = self.eps * c2
+        if self._flat is not None:
+            o = 0
+            for k in self.params:  # gather the gradient into one vector
+                g = grads[k]
+                self._g[o : o + g.size] = g.reshape(-1)
+                o += g.size
+            self._moments_and_update(
+                self._flat, self._g, self._m, self._v, self._tmp, step, eps
+            )
+            return
+        for k, p in self.params.items():
+            g = np.asarray(grads[k], dtype=p.dtype)
+            self._moments_and_update(
+                p, g, self.m[k], self.v[k], np.empty_like(p), step, eps
+            )
+
+    def _moments_and_update(self, p, g, m, v, tmp, step, eps) -> None:
+        b1, b2 = self.beta1, self.beta2
+        np.subtract(g, m, out=tmp)  # m <- b1 m + (1 - b1) g
+        tmp *= 1.0 - b1
+        m += tmp
+        np.multiply(g, g, out=tmp)  # v <- b2 v + (1 - b2) g^2
+        tmp -= v
+        tmp *= 1.0 - b2
+        v += tmp
+        np.sqrt(v, out=tmp)  # p <- p - step m / (sqrt(v) + eps)
+        tmp += eps
+        np.divide(m, tmp, out=tmp)
+        tmp *= step
+        p -= tmp
+
+
+def _tiled_base(params: Mapping[str, np.ndarray]) -> np.ndarray | None:
+    """The 1-D array that ``params`` (in order) tile exactly as views, or None."""
+    arrays = list(params.values())
+    base = arrays[0].base
+    if (
+        not isinstance(base, np.ndarray)
+        or base.ndim != 1
+        or not base.flags.c_contiguous
+    ):
+        return None
+    o = 0
+    start = base.__array_interface__["data"][0]
+    for p in arrays:
+        if p.base is not base or not p.flags.c_contiguous or p.dtype != base.dtype:
+            return None
+        if p.__array_interface__["data"][0] != start + o * base.itemsize:
+            return None
+        o += p.size
+    return base if o == base.size else None
+
+
+def _views_like(params: Mapping[str, np.ndarray], flat: np.ndarray) -> dict:
+    out, o = {}, 0
+    for k, p in params.items():
+        out[k] = flat[o : o + p.size].reshape(p.shape)
+        o += p.size
+    return out
 
 
 # --------------------------------------------------------------------------- losses

@@ -433,3 +433,26 @@ def test_gradient_check_errors():
         gradient_check(lambda: 0.0, p, {"x": np.zeros(2)})
     with pytest.raises(ValueError, match="max_entries needs an rng"):
         gradient_check(lambda: 0.0, p, {"x": np.zeros(3)}, max_entries=2)
+
+
+def test_adam_on_an_mlp_uses_one_vector_and_matches_the_dict_path():
+    net = MLP([3, 5, 2], rng=rng(0))
+    plain = {k: v.copy() for k, v in net.params.items()}
+    fast, slow = Adam(net.params, lr=0.05), Adam(plain, lr=0.05)
+    assert fast._flat is net.flat and slow._flat is None
+    for seed in range(3):
+        g = {k: rng(seed).normal(size=v.shape) for k, v in plain.items()}
+        fast.step({k: v.copy() for k, v in g.items()})
+        slow.step(g)
+    for k in plain:
+        np.testing.assert_allclose(net.params[k], plain[k], rtol=1e-12)
+
+
+def test_mlp_params_are_views_of_flat():
+    net = MLP([3, 4, 2], rng=rng(0))
+    assert net.flat.size == 3 * 4 + 4 + 4 * 2 + 2
+    net.flat[:] = 0.0
+    assert all(np.all(p == 0) for p in net.params.values())
+    copy = net.copy()
+    assert all(np.shares_memory(p, copy.flat) for p in copy.params.values())
+    assert not np.shares_memory(copy.flat, net.flat)

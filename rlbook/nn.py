@@ -354,11 +354,17 @@ class MLP:
                 self.layers.append(act_cls(name=f"{activation} after layer {i + 1}"))
         self._flatten()
 
+    @staticmethod
+    def _relu(x: np.ndarray, out: np.ndarray) -> np.ndarray:
+        return np.maximum(x, 0, out=out)
+
     def _flatten(self) -> None:
         """Move every weight into one contiguous vector ``self.flat`` and make the
         layers' ``W`` and ``b`` views of it, so an optimiser, a target update or a
         norm touches all parameters in one numpy operation."""
         self._linear = self.layers[::2]
+        act = MLP._relu if self.activation == "relu" else np.tanh
+        self._hidden_act = [act] * (len(self._linear) - 1) + [None]
         total = sum(lin.W.size + lin.b.size for lin in self._linear)
         self.flat = np.empty(total, dtype=self.dtype)
         self.params = {}
@@ -413,14 +419,20 @@ class MLP:
         return dout, grads
 
     def predict(self, x: Any) -> np.ndarray:
-        """The forward pass without a cache (for acting and for target values)."""
-        x = self._check_input(x)
-        last = len(self._linear) - 1
-        relu = self.activation == "relu"
-        for i, lin in enumerate(self._linear):
-            x = x @ lin.W + lin.b
-            if i < last:
-                x = np.maximum(x, 0, out=x) if relu else np.tanh(x, out=x)
+        """The forward pass without a cache (for acting and for target values).
+
+        ``x`` is a batch (batch, n_in), or one example (n_in,), which gives one
+        output row (n_out,).
+        """
+        x = np.asarray(x, dtype=self.dtype)
+        if x.shape != (self.sizes[0],):
+            x = self._check_input(x)
+        acts = self._hidden_act
+        for lin, act in zip(self._linear, acts, strict=True):
+            x = x @ lin.W
+            x += lin.b
+            if act is not None:
+                act(x, out=x)
         return x
 
     __call__ = predict

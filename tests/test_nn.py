@@ -456,3 +456,13 @@ def test_mlp_params_are_views_of_flat():
     copy = net.copy()
     assert all(np.shares_memory(p, copy.flat) for p in copy.params.values())
     assert not np.shares_memory(copy.flat, net.flat)
+
+
+def test_predict_one_example():
+    net = MLP([4, 8, 2], rng=rng(0))
+    x = rng(1).normal(size=4)
+    out = net.predict(x)
+    assert out.shape == (2,)
+    np.testing.assert_allclose(out, net.predict(x[None, :])[0])
+    with pytest.raises(ValueError, match=r"got \(5,\)"):
+        net.predict(np.zeros(5))

@@ -1,0 +1,263 @@
+"""Exercise checkers for chapter 5 (deep Q-networks).
+
+``check_linear_backward`` checks a student's backward pass of the affine layer
+against centred finite differences; ``check_dqn_targets`` checks the TD targets of a
+batch with the terminal mask. Each prints one success line or raises
+``AssertionError`` with a hint naming the mistake.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+
+from rlbook.nn import gradient_check
+
+not_attempted = object()  # TEMPORARY until rlbook.checks._common lands
+
+
+def call_student(fn, *args):  # TEMPORARY
+    try:
+        return fn(*[a.copy() if isinstance(a, np.ndarray) else a for a in args])
+    except NotImplementedError:
+        print(
+            "Exercise is not attempted yet: replace `raise NotImplementedError` "
+            "with your answer"
+        )
+        return not_attempted
+
+
+def success(exercise, text):  # TEMPORARY
+    print(f"Exercise {exercise} is correct: {text}")
+
+
+__all__ = ["check_dqn_targets", "check_linear_backward"]
+
+
+# --------------------------------------------------------------- linear backward
+
+_BATCH, _N_IN, _N_OUT = 5, 4, 3  # all different, so a transpose shows in the shape
+
+
+def _linear_case(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=(_BATCH, _N_IN))
+    W = rng.normal(size=(_N_IN, _N_OUT))
+    b = rng.normal(size=_N_OUT)
+    dout = rng.normal(size=(_BATCH, _N_OUT))
+    return x, W, b, dout
+
+
+def _unpack_grads(out: Any) -> tuple[Any, Any, Any]:
+    """(dx, dW, db) from a tuple/list of three or a dict keyed dx/dW/db or x/W/b."""
+    if isinstance(out, Mapping):
+        for keys in (("dx", "dW", "db"), ("x", "W", "b")):
+            if all(k in out for k in keys):
+                return tuple(out[k] for k in keys)  # type: ignore[return-value]
+        raise AssertionError(
+            "check_linear_backward: return (dx, dW, db), or a dict with the keys "
+            f"'dx', 'dW', 'db'; got a dict with keys {sorted(out)}"
+        )
+    if isinstance(out, (tuple, list)) and len(out) == 3:
+        return out[0], out[1], out[2]
+    raise AssertionError(
+        "check_linear_backward: return the three gradients (dx, dW, db), "
+        f"got {type(out).__name__}"
+    )
+
+
+def _hint_linear(name: str, got: np.ndarray, x, W, dout) -> str:
+    """A hint for a gradient ``name`` in {"dx", "dW", "db"} that is wrong."""
+    want = {"dx": dout @ W.T, "dW": x.T @ dout, "db": dout.sum(axis=0)}[name]
+    if name == "dW":
+        if got.shape == want.T.shape and np.allclose(got, want.T):
+            return (
+                f"dW has shape {got.shape} but W has shape {W.shape}: dW is the "
+                "transpose of the answer; dL/dW = x.T @ dout"
+            )
+        if got.shape == want.shape and np.allclose(got, want / len(x)):
+            return "dW is averaged over the batch; the loss's gradient is the sum"
+    if name == "db":
+        if got.shape == dout.shape:
+            return (
+                f"db has shape {got.shape}, one row per example; b is shared by the "
+                "whole batch, so sum dout over the batch: db = dout.sum(axis=0)"
+            )
+        if got.shape == want.shape and np.allclose(got, dout.mean(axis=0)):
+            return "db is the mean of dout over the batch; it is the sum"
+        if got.shape == (len(x),):
+            return "db sums over the wrong axis: sum over the batch, axis=0"
+    if name == "dx":
+        if got.shape == (len(x), W.shape[1]) or got.shape == (W.shape[1], len(x)):
+            return (
+                f"dx has shape {got.shape} but x has shape {x.shape}: "
+                "dL/dx = dout @ W.T"
+            )
+        if got.shape == x.shape and np.allclose(got, dout @ W.T * 0):
+            return "dx is zero: the gradient flows to the input through W"
+    expected = W.shape if name == "dW" else want.shape
+    if got.shape != expected:
+        return f"{name} has shape {got.shape}, expected {expected}"
+    return f"{name} disagrees with finite differences of the loss sum(out * dout)"
+
+
+def check_linear_backward(student_fn: Callable[..., Any]) -> None:
+    """Check ``student_fn(dout, x, W, b) -> (dx, dW, db)``, the backward pass of
+    ``out = x @ W + b`` for a batch ``x`` (batch, n_in), ``W`` (n_in, n_out), ``b``
+    (n_out,), given ``dout = dL/dout`` (batch, n_out).
+
+    The answer is compared with centred finite differences of the loss
+    ``L = sum(out * dout)``, whose gradient with respect to ``out`` is ``dout``.
+    It may return a tuple/list ``(dx, dW, db)`` or a dict with the keys ``dx``,
+    ``dW``, ``db``.
+
+    Examples
+    --------
+    >>> def linear_backward(dout, x, W, b):
+    ...     return dout @ W.T, x.T @ dout, dout.sum(axis=0)
+    >>> check_linear_backward(linear_backward)
+    Exercise 5.1 is correct: dx, dW and db agree with finite differences (3 cases).
+    """
+    exercise = "5.1"
+    cases = [0, 1, 2]
+    for seed in cases:
+        x, W, b, dout = _linear_case(seed)
+        out = call_student(student_fn, dout, x, W, b)
+        if out is not_attempted:
+            return
+        grads = [np.asarray(g, dtype=float) for g in _unpack_grads(out)]
+        params = {"x": x.copy(), "W": W.copy(), "b": b.copy()}
+
+        def loss(p=params, dout=dout) -> float:
+            return float(np.sum((p["x"] @ p["W"] + p["b"]) * dout))
+
+        for name, key, g in zip(
+            ("dx", "dW", "db"), ("x", "W", "b"), grads, strict=True
+        ):
+            p = params[key]
+            if g.shape != p.shape:
+                raise AssertionError(
+                    f"check_linear_backward: {_hint_linear(name, g, x, W, dout)}"
+                )
+            err = gradient_check(loss, {key: p}, {key: g})
+            if err > 1e-6:
+                raise AssertionError(
+                    f"check_linear_backward: {_hint_linear(name, g, x, W, dout)} "
+                    f"(largest relative error {err:.2g}, tolerance 1e-06)"
+                )
+    success(
+        exercise,
+        f"dx, dW and db agree with finite differences ({len(cases)} cases).",
+    )
+
+
+# --------------------------------------------------------------- DQN targets
+
+
+def _target_cases() -> list[tuple]:
+    """(reward, terminated, q_next, gamma, what-it-tests): a batch of 5 with 5
+    actions (square, so a max over the wrong axis gives wrong values, not an
+    error) and one of 6 with 2 actions (CartPole's)."""
+    rng = np.random.default_rng(5)
+    q_sq = rng.normal(size=(5, 5)).round(2) * 4
+    q_cp = rng.normal(size=(6, 2)).round(2) * 4
+    r5 = np.array([1.0, 0.0, -1.0, 1.0, 2.0])
+    r6 = np.array([1.0, 1.0, 1.0, 1.0, 1.0, 1.0])
+    term5 = np.array([0, 0, 1, 0, 1], dtype=bool)
+    term6 = np.array([0, 0, 0, 0, 0, 1], dtype=bool)
+    return [
+        (r5, np.zeros(5, dtype=bool), q_sq, 0.99, "no terminal step"),
+        (r5, term5, q_sq, 0.9, "two terminal steps"),
+        (r5, term5.astype(float), -np.abs(q_sq), 0.5, "0/1 floats, Q < 0"),
+        (r5, np.ones(5, dtype=bool), q_sq, 0.99, "every step terminal"),
+        (r6, term6, q_cp, 0.99, "CartPole: the pole falls at the last step"),
+    ]
+
+
+def _reference_targets(reward, terminated, q_next, gamma) -> np.ndarray:
+    mask = 1.0 - np.asarray(terminated, dtype=float)
+    return reward + gamma * mask * np.max(q_next, axis=1)
+
+
+def _hint_targets(case, got: np.ndarray) -> str:
+    reward, terminated, q_next, gamma, what = case
+    term = np.asarray(terminated, dtype=float)
+    close = lambda v: v.shape == got.shape and np.allclose(got, v)  # noqa: E731
+    if close(reward + gamma * q_next.max(axis=1)) and term.any():
+        return (
+            "no terminal mask: after a terminal step (the pole fell) there is no "
+            "next state, so y = r there; multiply the bootstrap by (1 - terminated)"
+        )
+    if close((1 - term) * (reward + gamma * q_next.max(axis=1))):
+        return "the mask removed the reward too: a terminal step still earns r"
+    if close(reward + gamma * term * q_next.max(axis=1)):
+        return "the mask is inverted: bootstrap where terminated is False"
+    if close(reward + gamma * (1 - term) * q_next.mean(axis=1)):
+        return "use the max over next actions, not the mean"
+    if close(reward + (1 - term) * q_next.max(axis=1)) and gamma != 1:
+        return "the bootstrap is not discounted: multiply it by gamma"
+    if close(reward + gamma * (1 - term) * q_next[:, 0]):
+        return "take the max over the actions, not the first action's value"
+    if close(reward + gamma * (1 - term) * q_next.max(axis=0)):
+        return (
+            "the max is over the wrong axis: q_next is (batch, n_actions), take "
+            "the max over the actions, axis=1"
+        )
+    return (
+        f"in the case '{what}' the targets should be "
+        f"{np.round(_reference_targets(*case[:4]), 4).tolist()}, "
+        f"got {np.round(got, 4).tolist()}"
+    )
+
+
+def check_dqn_targets(student_fn: Callable[..., Any]) -> None:
+    """Check ``student_fn(reward, terminated, q_next, gamma) -> y``, the DQN targets
+    of a batch:
+
+    .. math:: y_i = r_i + \\gamma \\, (1 - \\text{terminated}_i)
+              \\max_{a'} \\bar Q(s'_i, a'),
+
+    with ``reward`` (batch,), ``terminated`` (batch,) bool or 0/1, ``q_next``
+    (batch, n_actions) the target network's values of the next states. A list or
+    an array of shape (batch,) or (batch, 1) is accepted.
+
+    Examples
+    --------
+    >>> def dqn_targets(reward, terminated, q_next, gamma):
+    ...     return reward + gamma * (1 - terminated) * q_next.max(axis=1)
+    >>> check_dqn_targets(dqn_targets)
+    Exercise 5.2 is correct: all 5 batches of targets are right, terminal steps too.
+    """
+    exercise = "5.2"
+    cases = _target_cases()
+    for case in cases:
+        reward, terminated, q_next, gamma, what = case
+        out = call_student(student_fn, reward, terminated, q_next, gamma)
+        if out is not_attempted:
+            return
+        if out is None:
+            raise AssertionError("check_dqn_targets: return the array of targets y")
+        got = np.asarray(out, dtype=float)
+        n = len(reward)
+        if got.shape == (n, 1):
+            got = got[:, 0]
+        if got.shape != (n,):
+            hint = ""
+            if got.shape == (q_next.shape[1],) or got.shape == (n, q_next.shape[1]):
+                hint = (
+                    ": take the max over the actions, axis=1 (one value per "
+                    "transition), not over the batch"
+                )
+            raise AssertionError(
+                f"check_dqn_targets: expected one target per transition, shape "
+                f"({n},), got {got.shape}{hint}"
+            )
+        want = _reference_targets(reward, terminated, q_next, gamma)
+        if not np.allclose(got, want, atol=1e-9):
+            raise AssertionError(f"check_dqn_targets: {_hint_targets(case, got)}")
+    success(
+        exercise,
+        f"all {len(cases)} batches of targets are right, terminal steps too.",
+    )

@@ -1,0 +1,557 @@
+"""Deep Q-networks in numpy: replay buffer, agent with a target network, training
+loop (chapter 5).
+
+The loop of :func:`train_dqn` reads top to bottom like cleanrl's ``dqn.py``:
+seeding -> network -> buffer -> for each env step: act ε-greedily, store the
+transition, every few steps take a gradient step on a sampled batch towards
+
+.. math::
+
+    y = r + \\gamma \\, (1 - \\text{terminated}) \\, \\max_{a'} \\bar Q(s', a'),
+
+and now and then copy the online network into the target network :math:`\\bar Q`.
+*Termination* (the pole fell) has no future value, so it is masked; *truncation*
+(the 500-step time limit) is not an end of the task, so it bootstraps like any other
+step. With Double DQN the maximising action comes from the online network and its
+value from the target network, :math:`\\bar Q(s', \\arg\\max_{a'} Q(s', a'))`.
+
+Everything the loop needs is a plain numpy array or an :class:`rlbook.nn.MLP`; the
+gradients of the loss are the ones written in :mod:`rlbook.nn`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, fields
+from typing import Any, NamedTuple
+
+import numpy as np
+import pandas as pd
+
+from rlbook.nn import MLP, Adam, clip_grad_norm, huber_loss, mse_loss
+from rlbook.rollout import run_episode
+from rlbook.tabular import LinearSchedule, epsilon_greedy
+
+try:  # the shared result type of every training function
+    from rlbook.rollout import TrainingRun
+except ImportError:  # pragma: no cover - until the shared layer lands
+
+    @dataclass(frozen=True)
+    class TrainingRun:  # type: ignore[no-redef]
+        agent: Any
+        history: pd.DataFrame
+
+
+__all__ = [
+    "HISTORY_COLUMNS",
+    "Batch",
+    "DQNAgent",
+    "DQNConfig",
+    "ReplayBuffer",
+    "train_dqn",
+]
+
+#: columns of ``train_dqn(...).history``, one row per episode
+HISTORY_COLUMNS = (
+    "episode",
+    "step",
+    "return",
+    "length",
+    "terminated",
+    "epsilon",
+    "loss",
+)
+
+#: first seed of the greedy evaluations behind the early stop; the k-th check
+#: plays seeds EARLY_STOP_SEED + 1000 k + j (far from the training seeds 0, 1, ...)
+EARLY_STOP_SEED = 500_000
+#: training episodes after an early-stop check restart from a seed drawn in this
+#: range, so they never replay an evaluation's episode
+_RESEED_RANGE = (2_000_000, 2**31 - 1)
+
+
+def _check_int(value: Any, name: str, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    if value < low:
+        raise ValueError(f"{name} must be >= {low}, got {value}")
+    return int(value)
+
+
+def _check_float(value: Any, name: str, low: float, high: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    v = float(value)
+    if not (low <= v <= high):
+        raise ValueError(f"{name} must be in [{low}, {high}], got {value!r}")
+    return v
+
+
+# --------------------------------------------------------------------------- buffer
+
+
+class Batch(NamedTuple):
+    """A sample of transitions, one row each (arrays of the buffer's dtype, actions
+    int64, ``terminated``/``truncated`` as 0.0/1.0 floats ready to mask with)."""
+
+    obs: np.ndarray
+    action: np.ndarray
+    reward: np.ndarray
+    next_obs: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+
+
+class ReplayBuffer:
+    """Fixed-size ring buffer of transitions ``(s, a, r, s', terminated, truncated)``.
+
+    Every array is allocated once; when ``capacity`` transitions are stored, each
+    new one overwrites the oldest. :meth:`sample` draws indices uniformly *with
+    replacement* from the stored transitions with the buffer's own generator.
+
+    Parameters
+    ----------
+    capacity : int
+    obs_dim : int
+        Length of an observation vector.
+    rng : numpy.random.Generator
+        Draws the samples.
+    dtype : float32 or float64
+        Of observations and rewards.
+
+    Examples
+    --------
+    >>> buf = ReplayBuffer(3, obs_dim=2, rng=np.random.default_rng(0))
+    >>> for t in range(5):
+    ...     buf.add([t, t], 0, 1.0, [t + 1, t + 1], False, t == 4)
+    >>> len(buf), buf.obs[:, 0].tolist()     # 3 and 4 overwrote 0 and 1
+    (3, [3.0, 4.0, 2.0])
+    >>> buf.sample(4).obs.shape
+    (4, 2)
+    """
+
+    def __init__(
+        self,
+        capacity: int,
+        obs_dim: int,
+        *,
+        rng: np.random.Generator,
+        dtype: Any = np.float32,
+    ) -> None:
+        self.capacity = _check_int(capacity, "capacity", 1)
+        self.obs_dim = _check_int(obs_dim, "obs_dim", 1)
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng must be a numpy Generator, got {type(rng).__name__}")
+        self.rng = rng
+        self.dtype = np.dtype(dtype)
+        n = self.capacity
+        self.obs = np.zeros((n, self.obs_dim), dtype=self.dtype)
+        self.next_obs = np.zeros((n, self.obs_dim), dtype=self.dtype)
+        self.action = np.zeros(n, dtype=np.int64)
+        self.reward = np.zeros(n, dtype=self.dtype)
+        self.terminated = np.zeros(n, dtype=self.dtype)
+        self.truncated = np.zeros(n, dtype=self.dtype)
+        self.pos = 0  # where the next transition goes
+        self.size = 0  # how many are stored
+
+    def __len__(self) -> int:
+        return self.size
+
+    def add(
+        self,
+        obs: Any,
+        action: int,
+        reward: float,
+        next_obs: Any,
+        terminated: bool,
+        truncated: bool,
+    ) -> None:
+        """Store one transition, overwriting the oldest when full."""
+        i = self.pos
+        self.obs[i] = obs
+        self.next_obs[i] = next_obs
+        self.action[i] = action
+        self.reward[i] = reward
+        self.terminated[i] = terminated
+        self.truncated[i] = truncated
+        self.pos = i + 1 if i + 1 < self.capacity else 0
+        if self.size < self.capacity:
+            self.size += 1
+
+    def _take(self, idx: np.ndarray) -> Batch:
+        return Batch(
+            self.obs[idx],
+            self.action[idx],
+            self.reward[idx],
+            self.next_obs[idx],
+            self.terminated[idx],
+            self.truncated[idx],
+        )
+
+    def sample(self, batch_size: int) -> Batch:
+        """``batch_size`` transitions drawn uniformly with replacement."""
+        if self.size == 0:
+            raise ValueError("cannot sample from an empty ReplayBuffer")
+        return self._take(self.rng.integers(0, self.size, size=batch_size))
+
+    def latest(self, batch_size: int) -> Batch:
+        """The ``batch_size`` most recent transitions, oldest first (what learning
+        *without* replay sees: consecutive, correlated steps)."""
+        if self.size == 0:
+            raise ValueError("cannot take from an empty ReplayBuffer")
+        k = min(batch_size, self.size)
+        return self._take((self.pos - k + np.arange(k)) % self.capacity)
+
+
+# --------------------------------------------------------------------------- config
+
+
+@dataclass(frozen=True)
+class DQNConfig:
+    """Hyperparameters of :func:`train_dqn`; the defaults solve CartPole-v1.
+
+    Every field's comment says what it does. ``total_steps`` counts training env
+    steps; the greedy episodes of the early-stop check are not counted in it (they
+    are reported in ``run.agent.eval_steps``).
+    """
+
+    # -- budget
+    total_steps: int = 50_000  # env steps of training at most
+    # -- network and optimiser
+    hidden: tuple[int, ...] = (64, 64)  # widths of the hidden ReLU layers
+    dtype: str = "float32"  # of the networks and the buffer ("float64" for checks)
+    lr: float = 1e-3  # Adam step size
+    max_grad_norm: float | None = 10.0  # clip the gradient's global norm (None: off)
+    loss: str = "huber"  # "huber" (delta below) or "mse"
+    huber_delta: float = 1.0  # where the Huber loss turns from quadratic to linear
+    # -- the TD target
+    gamma: float = 0.99  # discount
+    double_dqn: bool = True  # argmax from the online net, value from the target net
+    target_network: bool = True  # False: bootstrap from the online net itself
+    target_update_every: int = 500  # env steps between target updates
+    tau: float = 1.0  # 1: hard copy; < 1: soft update target <- tau online + (1-tau)
+    # -- replay
+    replay: bool = True  # False: learn from the latest batch_size steps, in order
+    buffer_size: int = 50_000  # transitions kept
+    batch_size: int = 64  # transitions per gradient step
+    learning_starts: int = 1_000  # env steps of pure acting before the first update
+    train_every: int = 4  # env steps between gradient steps
+    gradient_steps: int = 1  # gradient steps each time
+    # -- exploration: epsilon falls linearly from start to end over decay_steps
+    epsilon_start: float = 1.0
+    epsilon_end: float = 0.05
+    epsilon_decay_steps: int = 10_000
+    # -- early stop: at the end of the first episode after every early_stop_every
+    # env steps, play up to early_stop_episodes greedy episodes (seeds
+    # EARLY_STOP_SEED + ...); stop training when every one of them returns >=
+    # early_stop_return (the check gives up at the first that does not).
+    # None: never stop early.
+    early_stop_return: float | None = 475.0
+    early_stop_every: int = 2_000
+    early_stop_episodes: int = 10
+
+    def __post_init__(self) -> None:
+        _check_int(self.total_steps, "total_steps", 1)
+        if not isinstance(self.hidden, tuple) or not self.hidden:
+            raise ValueError(f"hidden must be a non-empty tuple, got {self.hidden!r}")
+        for i, h in enumerate(self.hidden):
+            _check_int(h, f"hidden[{i}]", 1)
+        if self.dtype not in ("float32", "float64"):
+            raise ValueError(
+                f"dtype must be 'float32' or 'float64', got {self.dtype!r}"
+            )
+        _check_float(self.lr, "lr", 1e-12, 10.0)
+        if self.max_grad_norm is not None:
+            _check_float(self.max_grad_norm, "max_grad_norm", 1e-12, np.inf)
+        if self.loss not in ("huber", "mse"):
+            raise ValueError(f"loss must be 'huber' or 'mse', got {self.loss!r}")
+        _check_float(self.huber_delta, "huber_delta", 1e-12, np.inf)
+        _check_float(self.gamma, "gamma", 0.0, 1.0)
+        for name in ("double_dqn", "target_network", "replay"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False")
+        _check_int(self.target_update_every, "target_update_every", 1)
+        if _check_float(self.tau, "tau", 0.0, 1.0) == 0.0:
+            raise ValueError("tau must be in (0, 1], got 0.0")
+        _check_int(self.buffer_size, "buffer_size", 1)
+        _check_int(self.batch_size, "batch_size", 1)
+        _check_int(self.learning_starts, "learning_starts", 0)
+        _check_int(self.train_every, "train_every", 1)
+        _check_int(self.gradient_steps, "gradient_steps", 1)
+        _check_float(self.epsilon_start, "epsilon_start", 0.0, 1.0)
+        _check_float(self.epsilon_end, "epsilon_end", 0.0, 1.0)
+        _check_int(self.epsilon_decay_steps, "epsilon_decay_steps", 1)
+        if self.early_stop_return is not None:
+            _check_float(self.early_stop_return, "early_stop_return", -np.inf, np.inf)
+        _check_int(self.early_stop_every, "early_stop_every", 1)
+        _check_int(self.early_stop_episodes, "early_stop_episodes", 1)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as a plain dict (for tables and CSV headers)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+# --------------------------------------------------------------------------- agent
+
+
+class DQNAgent:
+    """Online and target Q-networks, ε-greedy acting and one gradient step.
+
+    Parameters
+    ----------
+    obs_dim, n_actions : int
+    config : DQNConfig
+    rng : numpy.random.Generator
+        Initialises the online network and draws the exploration.
+
+    Attributes
+    ----------
+    q : rlbook.nn.MLP
+        The online network ``Q(s, .)``: ``obs_dim -> hidden... -> n_actions``.
+    q_target : rlbook.nn.MLP
+        The target network (``q`` itself when ``config.target_network`` is False).
+    steps : int
+        Env steps taken with :meth:`choose_action` (drives the ε schedule).
+    eval_steps : int
+        Env steps spent in early-stop evaluations.
+    """
+
+    def __init__(
+        self,
+        obs_dim: int,
+        n_actions: int,
+        config: DQNConfig | None = None,
+        *,
+        rng: np.random.Generator,
+    ) -> None:
+        self.config = config = DQNConfig() if config is None else config
+        if not isinstance(config, DQNConfig):
+            raise ValueError(f"config must be a DQNConfig, got {type(config).__name__}")
+        self.obs_dim = _check_int(obs_dim, "obs_dim", 1)
+        self.n_actions = _check_int(n_actions, "n_actions", 1)
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng must be a numpy Generator, got {type(rng).__name__}")
+        self.rng = rng
+        self.dtype = np.dtype(config.dtype)
+        sizes = [self.obs_dim, *config.hidden, self.n_actions]
+        self.q = MLP(sizes, rng=rng, dtype=self.dtype)
+        self.q_target = self.q.copy() if config.target_network else self.q
+        self.optimizer = Adam(self.q.params, lr=config.lr)
+        self.epsilon_schedule = LinearSchedule(
+            config.epsilon_start, config.epsilon_end, config.epsilon_decay_steps
+        )
+        self._loss = huber_loss if config.loss == "huber" else mse_loss
+        self.steps = 0
+        self.eval_steps = 0
+
+    @property
+    def epsilon(self) -> float:
+        """ε at the current step, from the linear schedule."""
+        return self.epsilon_schedule(self.steps)
+
+    def q_values(self, state: Any) -> np.ndarray:
+        """``Q(state, .)`` of the online network, shape (n_actions,)."""
+        return self.q.predict(state)
+
+    def greedy_action(self, state: Any) -> int:
+        """``argmax_a Q(state, a)`` (the first maximiser; exact ties between
+        float Q-values do not occur once training has started)."""
+        return int(np.argmax(self.q_values(state)))
+
+    def choose_action(self, state: Any) -> int:
+        """ε-greedy action (:func:`epsilon_greedy`, ties at random); advances
+        the ε schedule by one step."""
+        a = epsilon_greedy(self.q_values(state), self.epsilon, self.rng)
+        self.steps += 1
+        return a
+
+    def next_q(self, next_obs: np.ndarray) -> np.ndarray:
+        """The bootstrap value of each ``s'``: ``max_a' Qbar(s', a')``, or with
+        Double DQN ``Qbar(s', argmax_a' Q(s', a'))``; shape (batch,)."""
+        q_bar = self.q_target.predict(next_obs)
+        if self.config.double_dqn and self.q_target is not self.q:
+            a_star = np.argmax(self.q.predict(next_obs), axis=1)
+        else:
+            a_star = np.argmax(q_bar, axis=1)
+        return q_bar[np.arange(len(a_star)), a_star]
+
+    def fit(self, obs: np.ndarray, action: np.ndarray, target: np.ndarray) -> float:
+        """One Adam step on ``loss(Q(obs, action), target)``; returns the loss.
+
+        Only the chosen action's output receives a gradient: ``dL/dQ(s, a)`` is the
+        loss's derivative for ``a = action`` and 0 for the other actions.
+        """
+        q, cache = self.q.forward(obs)
+        rows = np.arange(len(action))
+        loss, dq_sa = self._loss(q[rows, action], target)
+        dq = np.zeros_like(q)
+        dq[rows, action] = dq_sa
+        _, grads = self.q.backward(dq, cache)
+        if self.config.max_grad_norm is not None:
+            clip_grad_norm(grads, self.config.max_grad_norm)
+        self.optimizer.step(grads)
+        return loss
+
+    def update_target(self) -> None:
+        """Hard copy (``tau = 1``) or soft update of the target network."""
+        if self.q_target is not self.q:
+            self.q_target.load_state(self.q, tau=self.config.tau)
+
+
+# --------------------------------------------------------------------------- loop
+
+_PASS_THROUGH = ("TimeLimit", "OrderEnforcing", "PassiveEnvChecker")
+
+
+def _fast_step(env: Any) -> tuple[Any, int | None]:
+    """``env.unwrapped.step`` when every wrapper only checks or counts (then the
+    time limit is applied by the caller), else ``env.step``; and the time limit."""
+    spec = getattr(env, "spec", None)
+    limit = getattr(spec, "max_episode_steps", None)
+    w = env
+    while hasattr(w, "env") and type(w).__name__ in _PASS_THROUGH:
+        w = w.env
+    if w is getattr(env, "unwrapped", None) and not hasattr(w, "env"):
+        return w.step, limit
+    return env.step, None
+
+
+def _env_sizes(env: Any) -> tuple[int, int]:
+    obs_space = getattr(env, "observation_space", None)
+    act_space = getattr(env, "action_space", None)
+    shape = getattr(obs_space, "shape", None)
+    if shape is None or len(shape) != 1:
+        raise ValueError(
+            f"train_dqn needs a flat Box observation space, got {obs_space!r}"
+        )
+    n = getattr(act_space, "n", None)
+    if n is None or int(getattr(act_space, "start", 0)) != 0:
+        raise ValueError(
+            f"train_dqn needs a Discrete action space from 0, got {act_space!r}"
+        )
+    return int(shape[0]), int(n)
+
+
+def train_dqn(
+    env: Any,
+    config: DQNConfig | None = None,
+    seed: int = 0,
+) -> TrainingRun:
+    """Train a DQN agent on ``env`` for at most ``config.total_steps`` env steps.
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        Flat Box observations, Discrete actions (CartPole-v1). Its time limit
+        truncates episodes; truncated steps bootstrap.
+    config : DQNConfig, optional
+        Default: ``DQNConfig()``, the tuned settings for CartPole-v1.
+    seed : int
+        Seeds the network, the exploration, the replay sampling
+        (``np.random.default_rng(seed)``) and the first ``env.reset(seed=seed)``.
+        Same seed, same run.
+
+    Returns
+    -------
+    rlbook.rollout.TrainingRun
+        ``run.agent`` (a :class:`DQNAgent`) and ``run.history``: one row per
+        training episode with the columns of :data:`HISTORY_COLUMNS`; ``step`` is
+        the cumulative env steps at the episode's end, ``epsilon`` the ε at its
+        end, ``loss`` the mean loss of its gradient steps (NaN before learning
+        starts). ``run.history.attrs`` holds ``stopped_early`` (bool),
+        ``env_steps``, ``eval_steps`` and ``wall_s``.
+
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> cfg = DQNConfig(total_steps=300, learning_starts=100, early_stop_return=None)
+    >>> run = train_dqn(gym.make("CartPole-v1"), cfg, seed=0)
+    >>> list(run.history.columns) == list(HISTORY_COLUMNS)
+    True
+    >>> int(run.history["step"].iloc[-1]) <= 300
+    True
+    """
+    # -- seeding, sizes, networks, buffer
+    config = DQNConfig() if config is None else config
+    if not isinstance(config, DQNConfig):
+        raise ValueError(f"config must be a DQNConfig, got {type(config).__name__}")
+    seed = _check_int(seed, "seed", 0)
+    start = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    obs_dim, n_actions = _env_sizes(env)
+    agent = DQNAgent(obs_dim, n_actions, config, rng=rng)
+    buffer = ReplayBuffer(config.buffer_size, obs_dim, rng=rng, dtype=agent.dtype)
+    step, time_limit = _fast_step(env)
+    gamma = config.gamma
+
+    rows: list[tuple] = []
+    ep_return, ep_len, ep_losses = 0.0, 0, []
+    n_checks, last_check, stopped = 0, 0, False
+    s, _ = env.reset(seed=seed)
+    for t in range(1, config.total_steps + 1):
+        # -- act and store the transition
+        a = agent.choose_action(s)
+        s2, r, terminated, truncated, _ = step(a)
+        ep_return += float(r)
+        ep_len += 1
+        if time_limit is not None and ep_len >= time_limit and not terminated:
+            truncated = True
+        buffer.add(s, a, r, s2, terminated, truncated)
+        s = s2
+
+        # -- learn: a gradient step towards the TD target
+        if t > config.learning_starts and t % config.train_every == 0:
+            for _ in range(config.gradient_steps):
+                b = (
+                    buffer.sample(config.batch_size)
+                    if config.replay
+                    else (buffer.latest(config.batch_size))
+                )
+                q_next = agent.next_q(b.next_obs)
+                target = b.reward + gamma * (1.0 - b.terminated) * q_next
+                ep_losses.append(agent.fit(b.obs, b.action, target))
+        if t % config.target_update_every == 0:
+            agent.update_target()
+
+        # -- end of an episode: log it, maybe stop, reset
+        if terminated or truncated:
+            loss = float(np.mean(ep_losses)) if ep_losses else float("nan")
+            rows.append(
+                (len(rows), t, ep_return, ep_len, bool(terminated), agent.epsilon, loss)
+            )
+            reseed = None
+            if (
+                config.early_stop_return is not None
+                and t > config.learning_starts
+                and t - last_check >= config.early_stop_every
+            ):
+                n_checks, last_check = n_checks + 1, t
+                if _greedy_check(agent, env, config, n_checks - 1):
+                    stopped = True
+                    break
+                reseed = int(rng.integers(*_RESEED_RANGE))
+            ep_return, ep_len, ep_losses = 0.0, 0, []
+            s, _ = env.reset(seed=reseed)
+
+    history = pd.DataFrame(rows, columns=list(HISTORY_COLUMNS))
+    history.attrs.update(
+        stopped_early=stopped,
+        env_steps=int(t),
+        eval_steps=int(agent.eval_steps),
+        early_stop_checks=n_checks,
+        wall_s=time.perf_counter() - start,
+    )
+    return TrainingRun(agent, history)
+
+
+def _greedy_check(agent: DQNAgent, env: Any, config: DQNConfig, k: int) -> bool:
+    """The ``k``-th early-stop check: do ``config.early_stop_episodes`` greedy
+    episodes (seeds ``EARLY_STOP_SEED + 1000 k + j``) all return at least
+    ``config.early_stop_return``? Stops at the first that does not; the steps
+    played go to ``agent.eval_steps``."""
+    for j in range(config.early_stop_episodes):
+        res = run_episode(agent, env, EARLY_STOP_SEED + 1000 * k + j)
+        agent.eval_steps += res.length
+        if res.episode_return < config.early_stop_return:
+            return False
+    return True

@@ -1,0 +1,365 @@
+"""Tests of rlbook.dqn: the replay buffer (wrap-around, sampling distribution,
+terminated and truncated apart), target updates, Double DQN, the TD target's
+terminal mask against closed-form values, determinism, a short CartPole run that
+learns, and every error message."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium import spaces
+
+from rlbook.dqn import (
+    HISTORY_COLUMNS,
+    DQNAgent,
+    DQNConfig,
+    ReplayBuffer,
+    train_dqn,
+)
+
+
+class ConstantEnv(gym.Env):
+    """One observation (always [1, 0]), two actions, reward 1 per step.
+
+    ``terminate=True``: the episode terminates after ``horizon`` steps, so
+    ``Q = sum of gamma^k for k < horizon`` ... at the last step ``Q = 1``.
+    ``terminate=False``: a time limit truncates it after ``horizon`` steps; the
+    task goes on, so ``Q = 1 / (1 - gamma)`` whatever the horizon.
+    """
+
+    observation_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+    action_space = spaces.Discrete(2)
+
+    def __init__(self, horizon: int, terminate: bool) -> None:
+        self.horizon, self.terminate = horizon, terminate
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return np.array([1.0, 0.0], dtype=np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        end = self.t >= self.horizon
+        obs = np.array([1.0, 0.0], dtype=np.float32)
+        return obs, 1.0, end and self.terminate, end and not self.terminate, {}
+
+
+FAST = DQNConfig(
+    total_steps=1500,
+    hidden=(16,),
+    dtype="float64",
+    lr=5e-3,
+    learning_starts=100,
+    train_every=1,
+    target_update_every=50,
+    batch_size=32,
+    epsilon_decay_steps=500,
+    early_stop_return=None,
+)
+
+
+# ------------------------------------------------------------------ replay buffer
+
+
+def test_buffer_wraps_around_and_overwrites_the_oldest():
+    buf = ReplayBuffer(4, obs_dim=1, rng=np.random.default_rng(0))
+    for t in range(6):
+        buf.add([t], t % 2, float(t), [t + 1], t == 5, t == 2)
+    assert len(buf) == 4 and buf.pos == 2
+    assert buf.obs[:, 0].tolist() == [4.0, 5.0, 2.0, 3.0]
+    assert buf.next_obs[:, 0].tolist() == [5.0, 6.0, 3.0, 4.0]
+    assert buf.reward.tolist() == [4.0, 5.0, 2.0, 3.0]
+    assert buf.action.tolist() == [0, 1, 0, 1]
+    assert buf.terminated.tolist() == [0.0, 1.0, 0.0, 0.0]
+    assert buf.truncated.tolist() == [0.0, 0.0, 1.0, 0.0]
+    latest = buf.latest(3)
+    assert latest.obs[:, 0].tolist() == [3.0, 4.0, 5.0]  # oldest first
+
+
+def test_buffer_sampling_is_uniform_over_stored_transitions():
+    buf = ReplayBuffer(10, obs_dim=1, rng=np.random.default_rng(1))
+    for t in range(7):  # only 7 stored: never sample the empty rows
+        buf.add([t], 0, 0.0, [t], False, False)
+    draws = np.concatenate([buf.sample(100).obs[:, 0] for _ in range(70)])
+    counts = np.bincount(draws.astype(int), minlength=10)
+    assert counts[7:].sum() == 0
+    expected = len(draws) / 7
+    chi2 = float(np.sum((counts[:7] - expected) ** 2 / expected))
+    assert chi2 < 22.5  # 6 degrees of freedom, p = 0.001
+
+
+def test_buffer_sampling_is_seeded():
+    def draw(seed):
+        buf = ReplayBuffer(50, obs_dim=2, rng=np.random.default_rng(seed))
+        for t in range(50):
+            buf.add([t, -t], 1, 1.0, [t, t], False, False)
+        return buf.sample(16).obs
+
+    np.testing.assert_array_equal(draw(3), draw(3))
+    assert not np.array_equal(draw(3), draw(4))
+
+
+def test_buffer_batch_fields_and_dtypes():
+    buf = ReplayBuffer(5, obs_dim=3, rng=np.random.default_rng(0), dtype=np.float32)
+    buf.add([1, 2, 3], 1, 0.5, [4, 5, 6], True, False)
+    b = buf.sample(2)
+    assert b._fields == (
+        "obs",
+        "action",
+        "reward",
+        "next_obs",
+        "terminated",
+        "truncated",
+    )
+    assert b.obs.dtype == np.float32 and b.action.dtype == np.int64
+    assert b.terminated.tolist() == [1.0, 1.0] and b.truncated.tolist() == [0.0, 0.0]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"capacity": 0, "obs_dim": 2}, "capacity must be >= 1"),
+        ({"capacity": 2.0, "obs_dim": 2}, "capacity must be an integer"),
+        ({"capacity": 2, "obs_dim": 0}, "obs_dim must be >= 1"),
+    ],
+)
+def test_buffer_errors(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ReplayBuffer(**kwargs, rng=np.random.default_rng(0))
+
+
+def test_buffer_needs_a_generator_and_data():
+    with pytest.raises(ValueError, match="rng must be a numpy Generator"):
+        ReplayBuffer(3, 2, rng=0)
+    buf = ReplayBuffer(3, 2, rng=np.random.default_rng(0))
+    with pytest.raises(ValueError, match="empty ReplayBuffer"):
+        buf.sample(1)
+    with pytest.raises(ValueError, match="empty ReplayBuffer"):
+        buf.latest(1)
+
+
+# ------------------------------------------------------------------ agent
+
+
+def make_agent(**kw) -> DQNAgent:
+    cfg = dataclasses.replace(FAST, **kw)
+    return DQNAgent(2, 3, cfg, rng=np.random.default_rng(0))
+
+
+def test_hard_target_update_copies_and_is_otherwise_frozen():
+    agent = make_agent()
+    x = np.random.default_rng(1).normal(size=(8, 2))
+    agent.fit(x, np.zeros(8, dtype=int), np.ones(8))
+    assert not np.allclose(agent.q_target.flat, agent.q.flat)
+    agent.update_target()
+    np.testing.assert_array_equal(agent.q_target.flat, agent.q.flat)
+    assert agent.q_target.flat is not agent.q.flat
+
+
+def test_soft_target_update():
+    agent = make_agent(tau=0.1)
+    before = agent.q_target.flat.copy()
+    agent.fit(np.ones((4, 2)), np.array([0, 1, 2, 0]), np.ones(4))
+    agent.update_target()
+    np.testing.assert_allclose(
+        agent.q_target.flat, 0.9 * before + 0.1 * agent.q.flat, rtol=1e-12
+    )
+
+
+def test_no_target_network_bootstraps_from_the_online_net():
+    agent = make_agent(target_network=False)
+    assert agent.q_target is agent.q
+
+
+@pytest.mark.parametrize("double", [True, False])
+def test_next_q_is_max_or_double(double):
+    agent = make_agent(double_dqn=double)
+    agent.q.flat[:] = np.random.default_rng(2).normal(size=agent.q.flat.size)
+    x = np.random.default_rng(3).normal(size=(10, 2))
+    q_bar, q_online = agent.q_target.predict(x), agent.q.predict(x)
+    rows = np.arange(10)
+    if double:
+        expected = q_bar[rows, q_online.argmax(1)]
+    else:
+        expected = q_bar.max(1)
+    np.testing.assert_allclose(agent.next_q(x), expected)
+
+
+def test_fit_moves_only_towards_the_chosen_action():
+    agent = make_agent(lr=1e-2, hidden=(32,))
+    x = np.tile([1.0, 0.0], (32, 1))
+    for _ in range(300):
+        agent.fit(x, np.full(32, 1), np.full(32, 3.0))
+    q = agent.q_values([1.0, 0.0])
+    assert abs(q[1] - 3.0) < 0.05
+    assert agent.greedy_action([1.0, 0.0]) == 1
+
+
+def test_epsilon_follows_the_schedule_per_step():
+    agent = make_agent(epsilon_start=1.0, epsilon_end=0.1, epsilon_decay_steps=10)
+    assert agent.epsilon == 1.0
+    for _ in range(5):
+        agent.choose_action([0.0, 0.0])
+    assert agent.epsilon == pytest.approx(0.55)
+    for _ in range(20):
+        agent.choose_action([0.0, 0.0])
+    assert agent.epsilon == pytest.approx(0.1)
+
+
+def test_choose_action_explores_uniformly_when_epsilon_is_one():
+    agent = make_agent(epsilon_start=1.0, epsilon_end=1.0)
+    acts = np.array([agent.choose_action([0.0, 0.0]) for _ in range(3000)])
+    np.testing.assert_allclose(np.bincount(acts, minlength=3) / 3000, 1 / 3, atol=0.03)
+
+
+# ------------------------------------------------------------------ the TD target
+
+
+def test_termination_is_masked_q_equals_the_one_step_reward():
+    env = ConstantEnv(horizon=1, terminate=True)
+    run = train_dqn(env, FAST, seed=0)
+    q = run.agent.q_values([1.0, 0.0])
+    np.testing.assert_allclose(q, [1.0, 1.0], atol=0.05)
+
+
+def test_truncation_bootstraps_q_equals_one_over_one_minus_gamma():
+    env = ConstantEnv(horizon=3, terminate=False)
+    cfg = dataclasses.replace(FAST, gamma=0.5, total_steps=2000)
+    run = train_dqn(env, cfg, seed=0)
+    q = run.agent.q_values([1.0, 0.0])
+    np.testing.assert_allclose(q, [2.0, 2.0], atol=0.05)  # 1 / (1 - 0.5)
+    assert not run.history["terminated"].any()
+
+
+def test_the_time_limit_of_a_wrapped_env_truncates_and_bootstraps():
+    # stepping the unwrapped env: train_dqn applies the TimeLimit itself
+    env = gym.wrappers.TimeLimit(ConstantEnv(horizon=10**9, terminate=False), 4)
+    cfg = dataclasses.replace(FAST, gamma=0.5, total_steps=2000)
+    run = train_dqn(env, cfg, seed=0)
+    assert (run.history["length"] == 4).all()
+    np.testing.assert_allclose(run.agent.q_values([1.0, 0.0]), [2.0, 2.0], atol=0.05)
+
+
+def test_loss_falls_on_a_fixed_target():
+    run = train_dqn(ConstantEnv(horizon=1, terminate=True), FAST, seed=0)
+    loss = run.history["loss"].dropna().to_numpy()
+    assert loss[:20].mean() > 10 * loss[-20:].mean()
+
+
+# ------------------------------------------------------------------ training runs
+
+
+def test_history_columns_and_steps():
+    run = train_dqn(ConstantEnv(horizon=7, terminate=True), FAST, seed=0)
+    h = run.history
+    assert tuple(h.columns) == HISTORY_COLUMNS
+    assert h["episode"].tolist() == list(range(len(h)))
+    assert (h["length"] == 7).all() and h["terminated"].all()
+    assert h["step"].tolist() == [7 * (i + 1) for i in range(len(h))]
+    assert h["loss"].iloc[:14].isna().all() and h["loss"].iloc[15:].notna().all()
+    assert h["epsilon"].is_monotonic_decreasing
+    assert h.attrs["env_steps"] == 1500 and not h.attrs["stopped_early"]
+
+
+def test_same_seed_same_run_other_seed_other_run():
+    env = gym.make("CartPole-v1")
+    cfg = dataclasses.replace(FAST, total_steps=600)
+    a, b, c = (train_dqn(env, cfg, seed=s) for s in (3, 3, 4))
+    assert a.history.equals(b.history)
+    np.testing.assert_array_equal(a.agent.q.flat, b.agent.q.flat)
+    assert not np.array_equal(a.agent.q.flat, c.agent.q.flat)
+
+
+def test_early_stop_stops_at_the_first_check_that_passes():
+    cfg = dataclasses.replace(
+        FAST, early_stop_return=0.0, early_stop_episodes=2
+    )
+    run = train_dqn(ConstantEnv(horizon=5, terminate=True), cfg, seed=0)
+    h = run.history
+    assert h.attrs["stopped_early"] and h.attrs["early_stop_checks"] == 1
+    assert h.attrs["env_steps"] == 105  # first episode ending after learning_starts
+    assert h.attrs["eval_steps"] == 10 and run.agent.eval_steps == 10
+
+
+def test_a_short_cartpole_run_learns():
+    cfg = DQNConfig(total_steps=8000, epsilon_decay_steps=4000, early_stop_return=None)
+    run = train_dqn(gym.make("CartPole-v1"), cfg, seed=0)
+    h = run.history
+    assert h["loss"].notna().sum() > 10  # reached the learning branch
+    first, last = h["return"].iloc[:20].mean(), h["return"].iloc[-10:].mean()
+    assert last > 3 * first, (first, last)
+
+
+# ------------------------------------------------------------------ errors
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"total_steps": 0}, "total_steps must be >= 1"),
+        ({"hidden": [64]}, "hidden must be a non-empty tuple"),
+        ({"hidden": ()}, "hidden must be a non-empty tuple"),
+        ({"hidden": (64, 0)}, r"hidden\[1\] must be >= 1"),
+        ({"dtype": "float16"}, "dtype must be 'float32' or 'float64'"),
+        ({"lr": 0.0}, r"lr must be in \["),
+        ({"max_grad_norm": -1.0}, r"max_grad_norm must be in"),
+        ({"loss": "l1"}, "loss must be 'huber' or 'mse'"),
+        ({"huber_delta": 0}, "huber_delta must be in"),
+        ({"gamma": 1.5}, r"gamma must be in \[0.0, 1.0\]"),
+        ({"double_dqn": 1}, "double_dqn must be True or False"),
+        ({"target_network": "yes"}, "target_network must be True or False"),
+        ({"replay": None}, "replay must be True or False"),
+        ({"target_update_every": 0}, "target_update_every must be >= 1"),
+        ({"tau": 0.0}, r"tau must be in \(0, 1\]"),
+        ({"tau": 2.0}, r"tau must be in \[0.0, 1.0\]"),
+        ({"buffer_size": 0}, "buffer_size must be >= 1"),
+        ({"batch_size": True}, "batch_size must be an integer"),
+        ({"learning_starts": -1}, "learning_starts must be >= 0"),
+        ({"train_every": 0}, "train_every must be >= 1"),
+        ({"gradient_steps": 0}, "gradient_steps must be >= 1"),
+        ({"epsilon_start": 1.1}, "epsilon_start must be in"),
+        ({"epsilon_end": -0.1}, "epsilon_end must be in"),
+        ({"epsilon_decay_steps": 0}, "epsilon_decay_steps must be >= 1"),
+        ({"early_stop_return": "high"}, "early_stop_return must be a number"),
+        ({"early_stop_episodes": 0}, "early_stop_episodes must be >= 1"),
+    ],
+)
+def test_config_errors(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        DQNConfig(**kwargs)
+
+
+def test_config_is_frozen_and_documents_itself():
+    cfg = DQNConfig()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cfg.lr = 1.0  # type: ignore[misc]
+    assert cfg.to_dict()["gamma"] == 0.99
+
+
+def test_agent_errors():
+    with pytest.raises(ValueError, match="config must be a DQNConfig"):
+        DQNAgent(2, 2, {"lr": 1}, rng=np.random.default_rng(0))
+    with pytest.raises(ValueError, match="obs_dim must be >= 1"):
+        DQNAgent(0, 2, rng=np.random.default_rng(0))
+    with pytest.raises(ValueError, match="n_actions must be an integer"):
+        DQNAgent(2, "2", rng=np.random.default_rng(0))
+    with pytest.raises(ValueError, match="rng must be a numpy Generator"):
+        DQNAgent(2, 2, rng=1)
+
+
+def test_train_errors():
+    env = gym.make("CartPole-v1")
+    with pytest.raises(ValueError, match="config must be a DQNConfig"):
+        train_dqn(env, {"lr": 1})
+    with pytest.raises(ValueError, match="seed must be >= 0"):
+        train_dqn(env, FAST, seed=-1)
+    with pytest.raises(ValueError, match="seed must be an integer"):
+        train_dqn(env, FAST, seed=1.5)
+    with pytest.raises(ValueError, match="flat Box observation space"):
+        train_dqn(gym.make("FrozenLake-v1"), FAST)
+    with pytest.raises(ValueError, match="Discrete action space"):
+        train_dqn(gym.make("Pendulum-v1"), FAST)

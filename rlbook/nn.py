@@ -200,16 +200,26 @@ class Linear:
         return x @ self.W + self.b, x
 
     def backward(
-        self, dout: Any, cache: np.ndarray
+        self,
+        dout: Any,
+        cache: np.ndarray,
+        out: Mapping[str, np.ndarray] | None = None,
     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """Gradients of a loss L given ``dout = dL/dout`` (batch, n_out):
 
         ``dL/dx = dout W^T``, ``dL/dW = x^T dout`` (summed over the batch by the
         product), ``dL/db = sum over the batch of dout``.
+
+        ``out``, optional: arrays ``{"W": ..., "b": ...}`` of the parameters' shapes
+        to write the gradients into (no new arrays).
         """
         x = cache
         dout = _check_same_shape(dout, (x.shape[0], self.n_out), self.name, "dout")
-        return dout @ self.W.T, {"W": x.T @ dout, "b": dout.sum(axis=0)}
+        if out is None:
+            return dout @ self.W.T, {"W": x.T @ dout, "b": dout.sum(axis=0)}
+        np.matmul(x.T, dout, out=out["W"])
+        np.sum(dout, axis=0, out=out["b"])
+        return dout @ self.W.T, {"W": out["W"], "b": out["b"]}
 
 
 class ReLU:
@@ -405,18 +415,36 @@ class MLP:
         return x, caches
 
     def backward(
-        self, dout: Any, cache: list
+        self, dout: Any, cache: list, out: np.ndarray | None = None
     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """Backpropagate ``dout = dL/d(output)`` through the layers in reverse;
-        returns ``dL/dx`` and the gradients keyed like :attr:`params`."""
+        returns ``dL/dx`` and the gradients keyed like :attr:`params`.
+
+        ``out``, optional: a vector shaped like :attr:`flat` to write every gradient
+        into (the returned gradients are then views of it, laid out like the
+        parameters, so ``Adam.step(out)`` and ``clip_grad_norm(out, ...)`` work on
+        it in one piece).
+        """
+        views = None
+        if out is not None:
+            if not isinstance(out, np.ndarray) or out.shape != self.flat.shape:
+                raise ValueError(
+                    f"MLP.backward: out must be an array of shape {self.flat.shape} "
+                    "(like net.flat)"
+                )
+            views = _views_like(self.params, out)
         grads: dict[str, np.ndarray] = {}
         k = len(self._linear)
         for layer, c in zip(reversed(self.layers), reversed(cache), strict=True):
-            dout, g = layer.backward(dout, c)
+            if views is not None and layer.params:
+                target = {"W": views[f"W{k}"], "b": views[f"b{k}"]}
+                dout, g = layer.backward(dout, c, out=target)
+            else:
+                dout, g = layer.backward(dout, c)
             if g:
                 grads[f"W{k}"], grads[f"b{k}"] = g["W"], g["b"]
                 k -= 1
-        return dout, grads
+        return dout, {k: grads[k] for k in self.params}
 
     def predict(self, x: Any) -> np.ndarray:
         """The forward pass without a cache (for acting and for target values).
@@ -579,8 +607,18 @@ class Adam:
             self.m = {k: np.zeros_like(p) for k, p in params.items()}
             self.v = {k: np.zeros_like(p) for k, p in params.items()}
 
-    def step(self, grads: Mapping[str, np.ndarray]) -> None:
-        """One update of every parameter from ``grads`` (same keys and shapes)."""
+    def step(self, grads: Mapping[str, np.ndarray] | np.ndarray) -> None:
+        """One update of every parameter from ``grads`` (same keys and shapes), or,
+        when the parameters are one network's (``MLP.params``), from one gradient
+        vector laid out like ``MLP.flat`` (``MLP.backward(..., out=g)``)."""
+        if isinstance(grads, np.ndarray):
+            if self._flat is None or grads.shape != self._flat.shape:
+                raise ValueError(
+                    "Adam.step: a gradient vector needs parameters that form one "
+                    f"vector (MLP.params) of its shape; got {grads.shape}"
+                )
+            self._step_flat(grads)
+            return
         if grads.keys() != self.params.keys():
             raise ValueError(
                 f"Adam.step: grads has keys {sorted(grads)}, "
@@ -592,6 +630,26 @@ class Adam:
                     f"Adam.step: grads[{k!r}] has shape {grads[k].shape}, "
                     f"params[{k!r}] has shape {p.shape}"
                 )
+        if self._flat is not None:
+            o = 0
+            for k in self.params:  # gather the gradient into one vector
+                g = grads[k]
+                self._g[o : o + g.size] = g.reshape(-1)
+                o += g.size
+            self._step_flat(self._g)
+            return
+        step, eps = self._step_size()
+        for k, p in self.params.items():
+            g = np.asarray(grads[k], dtype=p.dtype)
+            self._moments_and_update(
+                p, g, self.m[k], self.v[k], np.empty_like(p), step, eps
+            )
+
+    def _step_flat(self, g: np.ndarray) -> None:
+        step, eps = self._step_size()
+        self._moments_and_update(self._flat, g, self._m, self._v, self._tmp, step, eps)
+
+    def _step_size(self) -> tuple[float, float]:
         self.t += 1
         b1, b2 = self.beta1, self.beta2
         # the bias corrections m / (1 - b1^t), v / (1 - b2^t) folded into the step
@@ -599,21 +657,7 @@ class Adam:
         c2 = float(np.sqrt(1.0 - b2**self.t))
         step = self.lr * c2 / (1.0 - b1**self.t)
         eps = self.eps * c2
-        if self._flat is not None:
-            o = 0
-            for k in self.params:  # gather the gradient into one vector
-                g = grads[k]
-                self._g[o : o + g.size] = g.reshape(-1)
-                o += g.size
-            self._moments_and_update(
-                self._flat, self._g, self._m, self._v, self._tmp, step, eps
-            )
-            return
-        for k, p in self.params.items():
-            g = np.asarray(grads[k], dtype=p.dtype)
-            self._moments_and_update(
-                p, g, self.m[k], self.v[k], np.empty_like(p), step, eps
-            )
+        return step, eps
 
     def _moments_and_update(self, p, g, m, v, tmp, step, eps) -> None:
         b1, b2 = self.beta1, self.beta2
@@ -719,8 +763,11 @@ def huber_loss(pred: Any, target: Any, delta: float = 1.0) -> tuple[float, np.nd
     return float(loss), np.clip(diff, -delta, delta) / diff.size
 
 
-def clip_grad_norm(grads: Mapping[str, np.ndarray], max_norm: float) -> float:
-    """Rescale ``grads`` in place so their global L2 norm is at most ``max_norm``.
+def clip_grad_norm(
+    grads: Mapping[str, np.ndarray] | np.ndarray, max_norm: float
+) -> float:
+    """Rescale ``grads`` (a dict of arrays, or one array) in place so that their
+    global L2 norm is at most ``max_norm``.
 
     Returns the norm *before* clipping (as PyTorch's ``clip_grad_norm_`` does).
 
@@ -730,13 +777,17 @@ def clip_grad_norm(grads: Mapping[str, np.ndarray], max_norm: float) -> float:
     >>> clip_grad_norm(g, 1.0), g["W"].tolist(), g["b"].tolist()
     (5.0, [0.6], [0.8])
     """
-    if not isinstance(grads, Mapping):
-        raise ValueError("clip_grad_norm: grads must be a dict of arrays")
+    if isinstance(grads, np.ndarray):
+        arrays = [grads]
+    elif isinstance(grads, Mapping):
+        arrays = list(grads.values())
+    else:
+        raise ValueError("clip_grad_norm: grads must be a dict of arrays or an array")
     max_norm = _check_positive(max_norm, "max_norm", "clip_grad_norm")
-    norm = float(np.sqrt(sum(float(np.vdot(g, g)) for g in grads.values())))
+    norm = float(np.sqrt(sum(float(np.vdot(g, g)) for g in arrays)))
     if norm > max_norm:
         scale = max_norm / (norm + 1e-12)
-        for g in grads.values():
+        for g in arrays:
             g *= scale
     return norm
 

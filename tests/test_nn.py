@@ -466,3 +466,35 @@ def test_predict_one_example():
     np.testing.assert_allclose(out, net.predict(x[None, :])[0])
     with pytest.raises(ValueError, match=r"got \(5,\)"):
         net.predict(np.zeros(5))
+
+
+def test_backward_into_one_vector_matches_and_feeds_adam():
+    net = MLP([3, 5, 2], rng=rng(0))
+    twin = net.copy()
+    x, d = rng(1).normal(size=(4, 3)), rng(2).normal(size=(4, 2))
+    _, cache = net.forward(x)
+    dx, grads = net.backward(d, cache)
+    g = np.empty_like(net.flat)
+    dx2, views = net.backward(d, cache, out=g)
+    np.testing.assert_allclose(dx2, dx)
+    for k in grads:
+        np.testing.assert_allclose(views[k], grads[k])
+        assert np.shares_memory(views[k], g)
+    assert list(views) == list(net.params)
+    a, b = Adam(net.params, lr=0.1), Adam(twin.params, lr=0.1)
+    a.step(grads)
+    b.step(g)
+    np.testing.assert_allclose(twin.flat, net.flat, rtol=1e-12)
+    assert clip_grad_norm(g, 1e-3) == pytest.approx(
+        np.sqrt(sum(np.sum(v**2) for v in grads.values()))
+    )
+    assert np.linalg.norm(g) == pytest.approx(1e-3)
+
+
+def test_gradient_vector_errors():
+    net = MLP([3, 5, 2], rng=rng(0))
+    _, cache = net.forward(np.zeros((2, 3)))
+    with pytest.raises(ValueError, match=r"out must be an array of shape \(32,\)"):
+        net.backward(np.zeros((2, 2)), cache, out=np.zeros(3))
+    with pytest.raises(ValueError, match="a gradient vector needs parameters"):
+        Adam({"w": np.zeros(3)}).step(np.zeros(3))

@@ -116,8 +116,10 @@ def run_sb3(seed: int) -> dict:
 
 def report(name: str, rows: dict[int, dict]) -> None:
     print(f"\n{name}")
-    print(f"{'seed':>4} {'wall s':>7} {'env steps':>9} {'eval steps':>10} "
-          f"{'episodes':>8} {'eval':>6} solved")
+    print(
+        f"{'seed':>4} {'wall s':>7} {'env steps':>9} {'eval steps':>10} "
+        f"{'episodes':>8} {'eval':>6} solved"
+    )
     for seed, r in rows.items():
         print(
             f"{seed:>4} {r['wall']:7.1f} {r['steps']:9d} {r['eval_steps']:10d} "
@@ -134,8 +136,9 @@ def report(name: str, rows: dict[int, dict]) -> None:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", default="0-4")
-    p.add_argument("--threads", type=int, default=None,
-                   help="limit BLAS threads (threadpoolctl)")
+    p.add_argument(
+        "--threads", type=int, default=None, help="limit BLAS threads (threadpoolctl)"
+    )
     p.add_argument("--peer", choices=["sb3"], default=None)
     args = p.parse_args()
     seeds = parse_seeds(args.seeds)
@@ -145,8 +148,10 @@ def main() -> None:
         from threadpoolctl import threadpool_limits
 
         limiter = threadpool_limits(args.threads)
-    print(f"calibration: sum(range(1000000)) {calibration_ms():.1f} ms "
-          "(reference machine: about 25 ms)")
+    print(
+        f"calibration: sum(range(1000000)) {calibration_ms():.1f} ms "
+        "(reference machine: about 25 ms)"
+    )
     print(f"BLAS threads: {'default' if args.threads is None else args.threads}")
     ours = {s: run_rlbook(s, DQNConfig()) for s in seeds}
     report("rlbook.dqn.train_dqn, DQNConfig()", ours)
@@ -154,8 +159,10 @@ def main() -> None:
         try:
             import stable_baselines3  # noqa: F401
         except ImportError:
-            print("\n--peer sb3: stable-baselines3 is not installed "
-                  "(pip install stable-baselines3)")
+            print(
+                "\n--peer sb3: stable-baselines3 is not installed "
+                "(pip install stable-baselines3)"
+            )
         else:
             peer = {s: run_sb3(s) for s in seeds}
             report(f"Stable-Baselines3 DQN, zoo settings, {SB3_STEPS} steps", peer)

@@ -26,24 +26,24 @@ from dataclasses import dataclass, fields
 from typing import Any, NamedTuple
 
 import numpy as np
-import pandas as pd
 
+from rlbook._validate import (
+    check_bool,
+    check_choice,
+    check_int,
+    check_number,
+    check_rng,
+    check_seed,
+    check_unit,
+)
+from rlbook.exploration import LinearSchedule, UniformStream, select_epsilon_greedy
 from rlbook.nn import MLP, Adam, clip_grad_norm, huber_loss, mse_loss
-from rlbook.rollout import run_episode
-from rlbook.tabular import LinearSchedule, epsilon_greedy
-
-try:  # the shared result type of every training function
-    from rlbook.rollout import TrainingRun
-except ImportError:  # pragma: no cover - until the shared layer lands
-
-    @dataclass(frozen=True)
-    class TrainingRun:  # type: ignore[no-redef]
-        agent: Any
-        history: pd.DataFrame
-
+from rlbook.rollout import TrainingRun, make_history, run_episode
 
 __all__ = [
-    "HISTORY_COLUMNS",
+    "EARLY_STOP_SEED",
+    "EVAL_SEED",
+    "EXTRA_COLUMNS",
     "Batch",
     "DQNAgent",
     "DQNConfig",
@@ -51,40 +51,20 @@ __all__ = [
     "train_dqn",
 ]
 
-#: columns of ``train_dqn(...).history``, one row per episode
-HISTORY_COLUMNS = (
-    "episode",
-    "step",
-    "return",
-    "length",
-    "terminated",
-    "epsilon",
-    "loss",
-)
+#: columns of ``train_dqn(...).history`` after the shared ones (episode, step,
+#: return, length, terminated)
+EXTRA_COLUMNS = ("epsilon", "loss")
 
 #: first seed of the greedy evaluations behind the early stop; the k-th check
 #: plays seeds EARLY_STOP_SEED + 1000 k + j (far from the training seeds 0, 1, ...)
 EARLY_STOP_SEED = 500_000
+#: first seed of the final greedy evaluations of benchmarks/bench_dqn.py and the
+#: experiments: seed ``s`` is evaluated on EVAL_SEED + 100 s + i, i < 20, episodes
+#: that no training run and no early-stop check plays
+EVAL_SEED = 1_000_000
 #: training episodes after an early-stop check restart from a seed drawn in this
 #: range, so they never replay an evaluation's episode
 _RESEED_RANGE = (2_000_000, 2**31 - 1)
-
-
-def _check_int(value: Any, name: str, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"{name} must be an integer, got {value!r}")
-    if value < low:
-        raise ValueError(f"{name} must be >= {low}, got {value}")
-    return int(value)
-
-
-def _check_float(value: Any, name: str, low: float, high: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-        raise ValueError(f"{name} must be a number, got {value!r}")
-    v = float(value)
-    if not (low <= v <= high):
-        raise ValueError(f"{name} must be in [{low}, {high}], got {value!r}")
-    return v
 
 
 # --------------------------------------------------------------------------- buffer
@@ -138,11 +118,9 @@ class ReplayBuffer:
         rng: np.random.Generator,
         dtype: Any = np.float32,
     ) -> None:
-        self.capacity = _check_int(capacity, "capacity", 1)
-        self.obs_dim = _check_int(obs_dim, "obs_dim", 1)
-        if not isinstance(rng, np.random.Generator):
-            raise ValueError(f"rng must be a numpy Generator, got {type(rng).__name__}")
-        self.rng = rng
+        self.capacity = check_int(capacity, "capacity", low=1)
+        self.obs_dim = check_int(obs_dim, "obs_dim", low=1)
+        self.rng = check_rng(rng)
         self.dtype = np.dtype(dtype)
         n = self.capacity
         self.obs = np.zeros((n, self.obs_dim), dtype=self.dtype)
@@ -218,7 +196,7 @@ class DQNConfig:
     # -- budget
     total_steps: int = 50_000  # env steps of training at most
     # -- network and optimiser
-    hidden: tuple[int, ...] = (64, 64)  # widths of the hidden ReLU layers
+    hidden: tuple[int, ...] = (32, 32)  # widths of the hidden ReLU layers
     dtype: str = "float32"  # of the networks and the buffer ("float64" for checks)
     lr: float = 1e-3  # Adam step size
     max_grad_norm: float | None = 10.0  # clip the gradient's global norm (None: off)
@@ -228,19 +206,19 @@ class DQNConfig:
     gamma: float = 0.99  # discount
     double_dqn: bool = True  # argmax from the online net, value from the target net
     target_network: bool = True  # False: bootstrap from the online net itself
-    target_update_every: int = 500  # env steps between target updates
+    target_update_every: int = 100  # env steps between target updates
     tau: float = 1.0  # 1: hard copy; < 1: soft update target <- tau online + (1-tau)
     # -- replay
     replay: bool = True  # False: learn from the latest batch_size steps, in order
     buffer_size: int = 50_000  # transitions kept
     batch_size: int = 64  # transitions per gradient step
     learning_starts: int = 1_000  # env steps of pure acting before the first update
-    train_every: int = 4  # env steps between gradient steps
+    train_every: int = 1  # env steps between gradient steps
     gradient_steps: int = 1  # gradient steps each time
     # -- exploration: epsilon falls linearly from start to end over decay_steps
     epsilon_start: float = 1.0
     epsilon_end: float = 0.05
-    epsilon_decay_steps: int = 10_000
+    epsilon_decay_steps: int = 5_000
     # -- early stop: at the end of the first episode after every early_stop_every
     # env steps, play up to early_stop_episodes greedy episodes (seeds
     # EARLY_STOP_SEED + ...); stop training when every one of them returns >=
@@ -251,40 +229,36 @@ class DQNConfig:
     early_stop_episodes: int = 10
 
     def __post_init__(self) -> None:
-        _check_int(self.total_steps, "total_steps", 1)
+        check_int(self.total_steps, "total_steps", low=1)
         if not isinstance(self.hidden, tuple) or not self.hidden:
-            raise ValueError(f"hidden must be a non-empty tuple, got {self.hidden!r}")
-        for i, h in enumerate(self.hidden):
-            _check_int(h, f"hidden[{i}]", 1)
-        if self.dtype not in ("float32", "float64"):
             raise ValueError(
-                f"dtype must be 'float32' or 'float64', got {self.dtype!r}"
+                f"hidden must be a non-empty tuple of widths, got {self.hidden!r}"
             )
-        _check_float(self.lr, "lr", 1e-12, 10.0)
+        for i, h in enumerate(self.hidden):
+            check_int(h, f"hidden[{i}]", low=1)
+        check_choice(self.dtype, "dtype", ("float32", "float64"))
+        check_number(self.lr, "lr", low=0, open_low=True)
         if self.max_grad_norm is not None:
-            _check_float(self.max_grad_norm, "max_grad_norm", 1e-12, np.inf)
-        if self.loss not in ("huber", "mse"):
-            raise ValueError(f"loss must be 'huber' or 'mse', got {self.loss!r}")
-        _check_float(self.huber_delta, "huber_delta", 1e-12, np.inf)
-        _check_float(self.gamma, "gamma", 0.0, 1.0)
+            check_number(self.max_grad_norm, "max_grad_norm", low=0, open_low=True)
+        check_choice(self.loss, "loss", ("huber", "mse"))
+        check_number(self.huber_delta, "huber_delta", low=0, open_low=True)
+        check_unit(self.gamma, "gamma")
         for name in ("double_dqn", "target_network", "replay"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"{name} must be True or False")
-        _check_int(self.target_update_every, "target_update_every", 1)
-        if _check_float(self.tau, "tau", 0.0, 1.0) == 0.0:
-            raise ValueError("tau must be in (0, 1], got 0.0")
-        _check_int(self.buffer_size, "buffer_size", 1)
-        _check_int(self.batch_size, "batch_size", 1)
-        _check_int(self.learning_starts, "learning_starts", 0)
-        _check_int(self.train_every, "train_every", 1)
-        _check_int(self.gradient_steps, "gradient_steps", 1)
-        _check_float(self.epsilon_start, "epsilon_start", 0.0, 1.0)
-        _check_float(self.epsilon_end, "epsilon_end", 0.0, 1.0)
-        _check_int(self.epsilon_decay_steps, "epsilon_decay_steps", 1)
+            check_bool(getattr(self, name), name)
+        check_int(self.target_update_every, "target_update_every", low=1)
+        check_unit(self.tau, "tau", open_low=True)
+        check_int(self.buffer_size, "buffer_size", low=1)
+        check_int(self.batch_size, "batch_size", low=1)
+        check_int(self.learning_starts, "learning_starts", low=0)
+        check_int(self.train_every, "train_every", low=1)
+        check_int(self.gradient_steps, "gradient_steps", low=1)
+        check_unit(self.epsilon_start, "epsilon_start")
+        check_unit(self.epsilon_end, "epsilon_end")
+        check_int(self.epsilon_decay_steps, "epsilon_decay_steps", low=1)
         if self.early_stop_return is not None:
-            _check_float(self.early_stop_return, "early_stop_return", -np.inf, np.inf)
-        _check_int(self.early_stop_every, "early_stop_every", 1)
-        _check_int(self.early_stop_episodes, "early_stop_episodes", 1)
+            check_number(self.early_stop_return, "early_stop_return")
+        check_int(self.early_stop_every, "early_stop_every", low=1)
+        check_int(self.early_stop_episodes, "early_stop_episodes", low=1)
 
     def to_dict(self) -> dict[str, Any]:
         """The fields as a plain dict (for tables and CSV headers)."""
@@ -327,16 +301,16 @@ class DQNAgent:
         self.config = config = DQNConfig() if config is None else config
         if not isinstance(config, DQNConfig):
             raise ValueError(f"config must be a DQNConfig, got {type(config).__name__}")
-        self.obs_dim = _check_int(obs_dim, "obs_dim", 1)
-        self.n_actions = _check_int(n_actions, "n_actions", 1)
-        if not isinstance(rng, np.random.Generator):
-            raise ValueError(f"rng must be a numpy Generator, got {type(rng).__name__}")
-        self.rng = rng
+        self.obs_dim = check_int(obs_dim, "obs_dim", low=1)
+        self.n_actions = check_int(n_actions, "n_actions", low=1)
+        self.rng = check_rng(rng)
+        self._uniform = UniformStream(rng)
         self.dtype = np.dtype(config.dtype)
         sizes = [self.obs_dim, *config.hidden, self.n_actions]
         self.q = MLP(sizes, rng=rng, dtype=self.dtype)
         self.q_target = self.q.copy() if config.target_network else self.q
         self.optimizer = Adam(self.q.params, lr=config.lr)
+        self._grad = np.zeros_like(self.q.flat)
         self.epsilon_schedule = LinearSchedule(
             config.epsilon_start, config.epsilon_end, config.epsilon_decay_steps
         )
@@ -359,9 +333,10 @@ class DQNAgent:
         return int(np.argmax(self.q_values(state)))
 
     def choose_action(self, state: Any) -> int:
-        """ε-greedy action (:func:`epsilon_greedy`, ties at random); advances
-        the ε schedule by one step."""
-        a = epsilon_greedy(self.q_values(state), self.epsilon, self.rng)
+        """ε-greedy action (:func:`rlbook.exploration.select_epsilon_greedy`, ties
+        at random); advances the ε schedule by one step."""
+        row = self.q_values(state).tolist()
+        a = select_epsilon_greedy(row, self.epsilon_schedule(self.steps), self._uniform)
         self.steps += 1
         return a
 
@@ -386,10 +361,10 @@ class DQNAgent:
         loss, dq_sa = self._loss(q[rows, action], target)
         dq = np.zeros_like(q)
         dq[rows, action] = dq_sa
-        _, grads = self.q.backward(dq, cache)
+        self.q.backward(dq, cache, out=self._grad)  # every gradient, one vector
         if self.config.max_grad_norm is not None:
-            clip_grad_norm(grads, self.config.max_grad_norm)
-        self.optimizer.step(grads)
+            clip_grad_norm(self._grad, self.config.max_grad_norm)
+        self.optimizer.step(self._grad)
         return loss
 
     def update_target(self) -> None:
@@ -455,7 +430,8 @@ def train_dqn(
     -------
     rlbook.rollout.TrainingRun
         ``run.agent`` (a :class:`DQNAgent`) and ``run.history``: one row per
-        training episode with the columns of :data:`HISTORY_COLUMNS`; ``step`` is
+        training episode with the shared columns (episode, step, return, length,
+        terminated) and :data:`EXTRA_COLUMNS`; ``step`` is
         the cumulative env steps at the episode's end, ``epsilon`` the ε at its
         end, ``loss`` the mean loss of its gradient steps (NaN before learning
         starts). ``run.history.attrs`` holds ``stopped_early`` (bool),
@@ -466,8 +442,8 @@ def train_dqn(
     >>> import gymnasium as gym
     >>> cfg = DQNConfig(total_steps=300, learning_starts=100, early_stop_return=None)
     >>> run = train_dqn(gym.make("CartPole-v1"), cfg, seed=0)
-    >>> list(run.history.columns) == list(HISTORY_COLUMNS)
-    True
+    >>> run.history.columns.tolist()
+    ['episode', 'step', 'return', 'length', 'terminated', 'epsilon', 'loss']
     >>> int(run.history["step"].iloc[-1]) <= 300
     True
     """
@@ -475,14 +451,14 @@ def train_dqn(
     config = DQNConfig() if config is None else config
     if not isinstance(config, DQNConfig):
         raise ValueError(f"config must be a DQNConfig, got {type(config).__name__}")
-    seed = _check_int(seed, "seed", 0)
+    seed = check_seed(seed)
     start = time.perf_counter()
     rng = np.random.default_rng(seed)
     obs_dim, n_actions = _env_sizes(env)
     agent = DQNAgent(obs_dim, n_actions, config, rng=rng)
     buffer = ReplayBuffer(config.buffer_size, obs_dim, rng=rng, dtype=agent.dtype)
     step, time_limit = _fast_step(env)
-    gamma = config.gamma
+    gamma, batch = config.gamma, config.batch_size
 
     rows: list[tuple] = []
     ep_return, ep_len, ep_losses = 0.0, 0, []
@@ -502,12 +478,8 @@ def train_dqn(
         # -- learn: a gradient step towards the TD target
         if t > config.learning_starts and t % config.train_every == 0:
             for _ in range(config.gradient_steps):
-                b = (
-                    buffer.sample(config.batch_size)
-                    if config.replay
-                    else (buffer.latest(config.batch_size))
-                )
-                q_next = agent.next_q(b.next_obs)
+                b = buffer.sample(batch) if config.replay else buffer.latest(batch)
+                q_next = agent.next_q(b.next_obs)  # max_a' Qbar(s', a') (or Double)
                 target = b.reward + gamma * (1.0 - b.terminated) * q_next
                 ep_losses.append(agent.fit(b.obs, b.action, target))
         if t % config.target_update_every == 0:
@@ -516,24 +488,25 @@ def train_dqn(
         # -- end of an episode: log it, maybe stop, reset
         if terminated or truncated:
             loss = float(np.mean(ep_losses)) if ep_losses else float("nan")
-            rows.append(
-                (len(rows), t, ep_return, ep_len, bool(terminated), agent.epsilon, loss)
-            )
+            rows.append((ep_return, ep_len, bool(terminated), agent.epsilon, loss))
             reseed = None
             if (
                 config.early_stop_return is not None
                 and t > config.learning_starts
                 and t - last_check >= config.early_stop_every
             ):
-                n_checks, last_check = n_checks + 1, t
-                if _greedy_check(agent, env, config, n_checks - 1):
+                k, n_checks, last_check = n_checks, n_checks + 1, t
+                if _greedy_check(agent, env, config, k):
                     stopped = True
                     break
                 reseed = int(rng.integers(*_RESEED_RANGE))
             ep_return, ep_len, ep_losses = 0.0, 0, []
             s, _ = env.reset(seed=reseed)
 
-    history = pd.DataFrame(rows, columns=list(HISTORY_COLUMNS))
+    returns, lengths, ended, epsilons, losses = (
+        (list(c) for c in zip(*rows, strict=True)) if rows else ([],) * 5
+    )
+    history = make_history(returns, lengths, ended, epsilon=epsilons, loss=losses)
     history.attrs.update(
         stopped_early=stopped,
         env_steps=int(t),

@@ -41,7 +41,10 @@ def lb_einsum(dout, x, W, b):
 )
 def test_linear_backward_accepts_right_answers(fn, capsys):
     check_linear_backward(fn)
-    assert capsys.readouterr().out.startswith("Exercise 5.1 is correct")
+    assert (
+        capsys.readouterr().out
+        == "✓ Exercise 5.1 (linear_backward): all 9 checks passed\n"
+    )
 
 
 @pytest.mark.parametrize(
@@ -69,8 +72,16 @@ def test_linear_backward_does_not_let_the_student_change_the_inputs():
         W[...] = 0.0
         return lb_right(dout, x, W, b)
 
-    with pytest.raises(AssertionError):
+    with pytest.raises(AssertionError, match="changed its input W"):
         check_linear_backward(sneaky)
+
+
+def test_an_error_in_the_student_code_is_named():
+    def broken(dout, x, W, b):
+        return dout @ W, x.T @ dout, dout.sum(0)  # (5, 3) @ (4, 3)
+
+    with pytest.raises(AssertionError, match="raised ValueError"):
+        check_linear_backward(broken)
 
 
 def test_linear_backward_not_attempted_is_one_line(capsys):
@@ -78,8 +89,10 @@ def test_linear_backward_not_attempted_is_one_line(capsys):
         raise NotImplementedError
 
     check_linear_backward(todo)
-    out = capsys.readouterr().out
-    assert out.count("\n") == 1 and "not attempted" in out
+    assert capsys.readouterr().out == (
+        "Exercise 5.1 is not attempted yet: replace `raise NotImplementedError` "
+        "with your answer\n"
+    )
 
 
 # ------------------------------------------------------------ DQN targets
@@ -112,7 +125,9 @@ def t_in_place(r, term, q_next, gamma):
 @pytest.mark.parametrize("fn", [t_right, t_where, t_list, t_column, t_in_place])
 def test_dqn_targets_accepts_right_answers(fn, capsys):
     check_dqn_targets(fn)
-    assert capsys.readouterr().out.startswith("Exercise 5.2 is correct")
+    assert (
+        capsys.readouterr().out == "✓ Exercise 5.2 (dqn_targets): all 5 checks passed\n"
+    )
 
 
 @pytest.mark.parametrize(
@@ -140,5 +155,7 @@ def test_dqn_targets_not_attempted_is_one_line(capsys):
         raise NotImplementedError
 
     check_dqn_targets(todo)
-    out = capsys.readouterr().out
-    assert out.count("\n") == 1 and "not attempted" in out
+    assert capsys.readouterr().out == (
+        "Exercise 5.2 is not attempted yet: replace `raise NotImplementedError` "
+        "with your answer\n"
+    )

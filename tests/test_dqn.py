@@ -13,7 +13,7 @@ import pytest
 from gymnasium import spaces
 
 from rlbook.dqn import (
-    HISTORY_COLUMNS,
+    EXTRA_COLUMNS,
     DQNAgent,
     DQNConfig,
     ReplayBuffer,
@@ -122,9 +122,9 @@ def test_buffer_batch_fields_and_dtypes():
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"capacity": 0, "obs_dim": 2}, "capacity must be >= 1"),
+        ({"capacity": 0, "obs_dim": 2}, "capacity must be an integer >= 1"),
         ({"capacity": 2.0, "obs_dim": 2}, "capacity must be an integer"),
-        ({"capacity": 2, "obs_dim": 0}, "obs_dim must be >= 1"),
+        ({"capacity": 2, "obs_dim": 0}, "obs_dim must be an integer >= 1"),
     ],
 )
 def test_buffer_errors(kwargs, match):
@@ -256,7 +256,8 @@ def test_loss_falls_on_a_fixed_target():
 def test_history_columns_and_steps():
     run = train_dqn(ConstantEnv(horizon=7, terminate=True), FAST, seed=0)
     h = run.history
-    assert tuple(h.columns) == HISTORY_COLUMNS
+    shared = ("episode", "step", "return", "length", "terminated")
+    assert tuple(h.columns) == shared + EXTRA_COLUMNS
     assert h["episode"].tolist() == list(range(len(h)))
     assert (h["length"] == 7).all() and h["terminated"].all()
     assert h["step"].tolist() == [7 * (i + 1) for i in range(len(h))]
@@ -276,7 +277,7 @@ def test_same_seed_same_run_other_seed_other_run():
 
 def test_early_stop_stops_at_the_first_check_that_passes():
     cfg = dataclasses.replace(
-        FAST, early_stop_return=0.0, early_stop_episodes=2
+        FAST, early_stop_return=0.0, early_stop_every=1, early_stop_episodes=2
     )
     run = train_dqn(ConstantEnv(horizon=5, terminate=True), cfg, seed=0)
     h = run.history
@@ -300,32 +301,33 @@ def test_a_short_cartpole_run_learns():
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"total_steps": 0}, "total_steps must be >= 1"),
+        ({"total_steps": 0}, "total_steps must be an integer >= 1"),
         ({"hidden": [64]}, "hidden must be a non-empty tuple"),
         ({"hidden": ()}, "hidden must be a non-empty tuple"),
-        ({"hidden": (64, 0)}, r"hidden\[1\] must be >= 1"),
-        ({"dtype": "float16"}, "dtype must be 'float32' or 'float64'"),
-        ({"lr": 0.0}, r"lr must be in \["),
-        ({"max_grad_norm": -1.0}, r"max_grad_norm must be in"),
-        ({"loss": "l1"}, "loss must be 'huber' or 'mse'"),
-        ({"huber_delta": 0}, "huber_delta must be in"),
-        ({"gamma": 1.5}, r"gamma must be in \[0.0, 1.0\]"),
-        ({"double_dqn": 1}, "double_dqn must be True or False"),
-        ({"target_network": "yes"}, "target_network must be True or False"),
-        ({"replay": None}, "replay must be True or False"),
-        ({"target_update_every": 0}, "target_update_every must be >= 1"),
+        ({"hidden": (64, 0)}, r"hidden\[1\] must be an integer >= 1"),
+        ({"dtype": "float16"}, "dtype must be one of"),
+        ({"lr": 0.0}, "lr must be > 0"),
+        ({"max_grad_norm": -1.0}, "max_grad_norm must be > 0"),
+        ({"loss": "l1"}, "loss must be one of"),
+        ({"huber_delta": 0}, "huber_delta must be > 0"),
+        ({"gamma": 1.5}, r"gamma must be in \[0, 1\]"),
+        ({"double_dqn": 1}, "double_dqn must be a bool"),
+        ({"target_network": "yes"}, "target_network must be a bool"),
+        ({"replay": None}, "replay must be a bool"),
+        ({"target_update_every": 0}, "target_update_every must be an integer >= 1"),
         ({"tau": 0.0}, r"tau must be in \(0, 1\]"),
-        ({"tau": 2.0}, r"tau must be in \[0.0, 1.0\]"),
-        ({"buffer_size": 0}, "buffer_size must be >= 1"),
+        ({"tau": 2.0}, r"tau must be in \(0, 1\]"),
+        ({"buffer_size": 0}, "buffer_size must be an integer >= 1"),
         ({"batch_size": True}, "batch_size must be an integer"),
-        ({"learning_starts": -1}, "learning_starts must be >= 0"),
-        ({"train_every": 0}, "train_every must be >= 1"),
-        ({"gradient_steps": 0}, "gradient_steps must be >= 1"),
-        ({"epsilon_start": 1.1}, "epsilon_start must be in"),
-        ({"epsilon_end": -0.1}, "epsilon_end must be in"),
-        ({"epsilon_decay_steps": 0}, "epsilon_decay_steps must be >= 1"),
+        ({"learning_starts": -1}, "learning_starts must be an integer >= 0"),
+        ({"train_every": 0}, "train_every must be an integer >= 1"),
+        ({"gradient_steps": 0}, "gradient_steps must be an integer >= 1"),
+        ({"epsilon_start": 1.1}, r"epsilon_start must be in \[0, 1\]"),
+        ({"epsilon_end": -0.1}, r"epsilon_end must be in \[0, 1\]"),
+        ({"epsilon_decay_steps": 0}, "epsilon_decay_steps must be an integer >= 1"),
         ({"early_stop_return": "high"}, "early_stop_return must be a number"),
-        ({"early_stop_episodes": 0}, "early_stop_episodes must be >= 1"),
+        ({"early_stop_every": 0}, "early_stop_every must be an integer >= 1"),
+        ({"early_stop_episodes": 0}, "early_stop_episodes must be an integer >= 1"),
     ],
 )
 def test_config_errors(kwargs, match):
@@ -343,7 +345,7 @@ def test_config_is_frozen_and_documents_itself():
 def test_agent_errors():
     with pytest.raises(ValueError, match="config must be a DQNConfig"):
         DQNAgent(2, 2, {"lr": 1}, rng=np.random.default_rng(0))
-    with pytest.raises(ValueError, match="obs_dim must be >= 1"):
+    with pytest.raises(ValueError, match="obs_dim must be an integer >= 1"):
         DQNAgent(0, 2, rng=np.random.default_rng(0))
     with pytest.raises(ValueError, match="n_actions must be an integer"):
         DQNAgent(2, "2", rng=np.random.default_rng(0))
@@ -355,9 +357,9 @@ def test_train_errors():
     env = gym.make("CartPole-v1")
     with pytest.raises(ValueError, match="config must be a DQNConfig"):
         train_dqn(env, {"lr": 1})
-    with pytest.raises(ValueError, match="seed must be >= 0"):
+    with pytest.raises(ValueError, match="seed must be an int >= 0"):
         train_dqn(env, FAST, seed=-1)
-    with pytest.raises(ValueError, match="seed must be an integer"):
+    with pytest.raises(ValueError, match="seed must be an int >= 0"):
         train_dqn(env, FAST, seed=1.5)
     with pytest.raises(ValueError, match="flat Box observation space"):
         train_dqn(gym.make("FrozenLake-v1"), FAST)

@@ -13,25 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from rlbook.checks._common import as_array, call, checker, fail
 from rlbook.nn import gradient_check
-
-not_attempted = object()  # TEMPORARY until rlbook.checks._common lands
-
-
-def call_student(fn, *args):  # TEMPORARY
-    try:
-        return fn(*[a.copy() if isinstance(a, np.ndarray) else a for a in args])
-    except NotImplementedError:
-        print(
-            "Exercise is not attempted yet: replace `raise NotImplementedError` "
-            "with your answer"
-        )
-        return not_attempted
-
-
-def success(exercise, text):  # TEMPORARY
-    print(f"Exercise {exercise} is correct: {text}")
-
 
 __all__ = ["check_dqn_targets", "check_linear_backward"]
 
@@ -56,16 +39,15 @@ def _unpack_grads(out: Any) -> tuple[Any, Any, Any]:
         for keys in (("dx", "dW", "db"), ("x", "W", "b")):
             if all(k in out for k in keys):
                 return tuple(out[k] for k in keys)  # type: ignore[return-value]
-        raise AssertionError(
-            "check_linear_backward: return (dx, dW, db), or a dict with the keys "
-            f"'dx', 'dW', 'db'; got a dict with keys {sorted(out)}"
+        fail(
+            "return (dx, dW, db), or a dict with the keys 'dx', 'dW', 'db'; "
+            f"got a dict with keys {sorted(out)}"
         )
     if isinstance(out, (tuple, list)) and len(out) == 3:
         return out[0], out[1], out[2]
-    raise AssertionError(
-        "check_linear_backward: return the three gradients (dx, dW, db), "
-        f"got {type(out).__name__}"
-    )
+    if out is None:
+        fail("your function returned None; did you forget `return dx, dW, db`?")
+    fail(f"return the three gradients (dx, dW, db), got {type(out).__name__}")
 
 
 def _hint_linear(name: str, got: np.ndarray, x, W, dout) -> str:
@@ -103,7 +85,8 @@ def _hint_linear(name: str, got: np.ndarray, x, W, dout) -> str:
     return f"{name} disagrees with finite differences of the loss sum(out * dout)"
 
 
-def check_linear_backward(student_fn: Callable[..., Any]) -> None:
+@checker("Exercise 5.1", "linear_backward")
+def check_linear_backward(student_fn: Callable[..., Any]) -> int:
     """Check ``student_fn(dout, x, W, b) -> (dx, dW, db)``, the backward pass of
     ``out = x @ W + b`` for a batch ``x`` (batch, n_in), ``W`` (n_in, n_out), ``b``
     (n_out,), given ``dout = dL/dout`` (batch, n_out).
@@ -118,16 +101,16 @@ def check_linear_backward(student_fn: Callable[..., Any]) -> None:
     >>> def linear_backward(dout, x, W, b):
     ...     return dout @ W.T, x.T @ dout, dout.sum(axis=0)
     >>> check_linear_backward(linear_backward)
-    Exercise 5.1 is correct: dx, dW and db agree with finite differences (3 cases).
+    ✓ Exercise 5.1 (linear_backward): all 9 checks passed
     """
-    exercise = "5.1"
-    cases = [0, 1, 2]
-    for seed in cases:
+    n = 0
+    for seed in (0, 1, 2):
         x, W, b, dout = _linear_case(seed)
-        out = call_student(student_fn, dout, x, W, b)
-        if out is not_attempted:
-            return
-        grads = [np.asarray(g, dtype=float) for g in _unpack_grads(out)]
+        out, _ = call(student_fn, dout, x, W, b, names=("dout", "x", "W", "b"))
+        grads = [
+            as_array(g, name)
+            for g, name in zip(_unpack_grads(out), ("dx", "dW", "db"), strict=True)
+        ]
         params = {"x": x.copy(), "W": W.copy(), "b": b.copy()}
 
         def loss(p=params, dout=dout) -> float:
@@ -138,19 +121,15 @@ def check_linear_backward(student_fn: Callable[..., Any]) -> None:
         ):
             p = params[key]
             if g.shape != p.shape:
-                raise AssertionError(
-                    f"check_linear_backward: {_hint_linear(name, g, x, W, dout)}"
-                )
+                fail(_hint_linear(name, g, x, W, dout))
             err = gradient_check(loss, {key: p}, {key: g})
             if err > 1e-6:
-                raise AssertionError(
-                    f"check_linear_backward: {_hint_linear(name, g, x, W, dout)} "
-                    f"(largest relative error {err:.2g}, tolerance 1e-06)"
+                fail(
+                    f"{_hint_linear(name, g, x, W, dout)} (largest relative error "
+                    f"{err:.2g} against centred differences, tolerance 1e-06)"
                 )
-    success(
-        exercise,
-        f"dx, dW and db agree with finite differences ({len(cases)} cases).",
-    )
+            n += 1
+    return n
 
 
 # --------------------------------------------------------------- DQN targets
@@ -212,7 +191,8 @@ def _hint_targets(case, got: np.ndarray) -> str:
     )
 
 
-def check_dqn_targets(student_fn: Callable[..., Any]) -> None:
+@checker("Exercise 5.2", "dqn_targets")
+def check_dqn_targets(student_fn: Callable[..., Any]) -> int:
     """Check ``student_fn(reward, terminated, q_next, gamma) -> y``, the DQN targets
     of a batch:
 
@@ -228,18 +208,23 @@ def check_dqn_targets(student_fn: Callable[..., Any]) -> None:
     >>> def dqn_targets(reward, terminated, q_next, gamma):
     ...     return reward + gamma * (1 - terminated) * q_next.max(axis=1)
     >>> check_dqn_targets(dqn_targets)
-    Exercise 5.2 is correct: all 5 batches of targets are right, terminal steps too.
+    ✓ Exercise 5.2 (dqn_targets): all 5 checks passed
     """
-    exercise = "5.2"
     cases = _target_cases()
     for case in cases:
         reward, terminated, q_next, gamma, what = case
-        out = call_student(student_fn, reward, terminated, q_next, gamma)
-        if out is not_attempted:
-            return
+        out, _ = call(
+            student_fn,
+            reward,
+            terminated,
+            q_next,
+            gamma,
+            names=("reward", "terminated", "q_next", "gamma"),
+            mutates=True,  # only the returned targets count
+        )
         if out is None:
-            raise AssertionError("check_dqn_targets: return the array of targets y")
-        got = np.asarray(out, dtype=float)
+            fail("your function returned None; return the array of targets y")
+        got = as_array(out, "y")
         n = len(reward)
         if got.shape == (n, 1):
             got = got[:, 0]
@@ -250,14 +235,11 @@ def check_dqn_targets(student_fn: Callable[..., Any]) -> None:
                     ": take the max over the actions, axis=1 (one value per "
                     "transition), not over the batch"
                 )
-            raise AssertionError(
-                f"check_dqn_targets: expected one target per transition, shape "
-                f"({n},), got {got.shape}{hint}"
+            fail(
+                f"expected one target per transition, shape ({n},), "
+                f"got {got.shape}{hint}"
             )
         want = _reference_targets(reward, terminated, q_next, gamma)
         if not np.allclose(got, want, atol=1e-9):
-            raise AssertionError(f"check_dqn_targets: {_hint_targets(case, got)}")
-    success(
-        exercise,
-        f"all {len(cases)} batches of targets are right, terminal steps too.",
-    )
+            fail(_hint_targets(case, got))
+    return len(cases)

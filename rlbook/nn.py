@@ -800,7 +800,7 @@ def gradient_check(
     params: Mapping[str, np.ndarray],
     grads: Mapping[str, np.ndarray] | None = None,
     *,
-    eps: float = 1e-6,
+    eps: float = 1e-5,
     atol: float = 1e-10,
     max_entries: int | None = None,
     rng: np.random.Generator | None = None,
@@ -811,7 +811,9 @@ def gradient_check(
     back), the numerical derivative is ``(f(p_i + eps) - f(p_i - eps)) / (2 eps)``
     and the relative error is ``|analytic - numeric| / max(|analytic|, |numeric|,
     atol)``. A correct backward pass gives about 1e-8 or less in float64; a wrong
-    one gives errors of order 1.
+    one gives errors of order 1. The default ``eps = 1e-5`` balances the rounding
+    noise of the two losses (about ``1e-16 |L| / eps``, large for small gradient
+    entries when ``eps`` is small) against the truncation error (``~eps^2``).
 
     Parameters
     ----------
@@ -823,7 +825,7 @@ def gradient_check(
     grads : dict, optional
         The analytic gradients, keyed like ``params``; default: ``f()[1]``.
     eps : float
-        Half-width of the centred difference.
+        Half-width of the centred difference, ``h``.
     atol : float
         Floor of the denominator, so two gradients that are both ~0 count as equal.
     max_entries : int, optional

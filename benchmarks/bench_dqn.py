@@ -26,13 +26,13 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
-import timeit
 
 import gymnasium as gym
 import numpy as np
 
 from rlbook.dqn import EVAL_SEED, DQNConfig, train_dqn
 from rlbook.rollout import evaluate
+from rlbook.timing import calibration_line
 
 EVAL_EPISODES = 20
 SOLVED = 475.0
@@ -52,11 +52,6 @@ SB3_ZOO = dict(
     policy_kwargs=dict(net_arch=[256, 256]),
 )
 SB3_STEPS = 50_000
-
-
-def calibration_ms() -> float:
-    """Best of 5 of ``sum(range(1000000))`` in ms (the machine's speed figure)."""
-    return min(timeit.repeat("sum(range(1000000))", number=10, repeat=5)) / 10 * 1e3
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -148,10 +143,7 @@ def main() -> None:
         from threadpoolctl import threadpool_limits
 
         limiter = threadpool_limits(args.threads)
-    print(
-        f"calibration: sum(range(1000000)) {calibration_ms():.1f} ms "
-        "(reference machine: about 25 ms)"
-    )
+    print(calibration_line())
     print(f"BLAS threads: {'default' if args.threads is None else args.threads}")
     ours = {s: run_rlbook(s, DQNConfig()) for s in seeds}
     report("rlbook.dqn.train_dqn, DQNConfig()", ours)
@@ -170,7 +162,7 @@ def main() -> None:
                 statistics.median(r["wall"] for r in ours.values())
             )
             print(f"\nmedian wall time SB3 / rlbook: {ratio:.1f}x")
-    print(f"\ncalibration after: {calibration_ms():.1f} ms")
+    print(f"\nafter the runs: {calibration_line()}")
     if limiter is not None:
         limiter.unregister()
 

@@ -1,7 +1,7 @@
 """DQN on CartPole-v1 over seeds, with ablations (chapter 5; read by chapters 6, 8).
 
-``python -m rlbook.experiments dqn`` trains every variant on seeds 0-4 (in parallel
-processes) and writes
+``python -m rlbook.experiments dqn`` trains every variant on seeds 0-2 with a budget
+of 20 000 env steps per run (in parallel processes) and writes
 
 * ``data/dqn_curves.csv``: one row per training episode, columns :data:`CURVE_COLUMNS`;
 * ``data/dqn_summary.csv``: one row per run, columns :data:`SUMMARY_COLUMNS`.
@@ -78,6 +78,8 @@ VARIANTS: dict[str, dict] = {
 }
 EVAL_EPISODES = 20
 SOLVED = 475.0
+#: env-step budget per run of the committed files (DQNConfig's own is 50 000)
+TOTAL_STEPS = 20_000
 
 
 def variant_config(variant: str, total_steps: int | None = None) -> DQNConfig:
@@ -135,8 +137,8 @@ def _add_options(parser: argparse.ArgumentParser) -> None:
         "--total-steps",
         dest="total_steps",
         type=int,
-        default=None,
-        help="env-step budget per run (default: DQNConfig's)",
+        default=TOTAL_STEPS,
+        help=f"env-step budget per run (default {TOTAL_STEPS})",
     )
 
 
@@ -154,7 +156,7 @@ EXPERIMENT = Experiment(
     help="DQN on CartPole-v1 over seeds, with ablations (chapter 5)",
     run=run,
     outputs={"curves": "dqn_curves.csv", "summary": "dqn_summary.csv"},
-    default_seeds="0-4",
+    default_seeds="0-2",
     variants=tuple(VARIANTS),
     add_options=_add_options,
     summary=_summary,

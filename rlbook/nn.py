@@ -58,6 +58,8 @@ from typing import Any
 
 import numpy as np
 
+from rlbook._validate import check_int, check_number, check_rng
+
 __all__ = [
     "MLP",
     "Adam",
@@ -84,30 +86,15 @@ def _check_dtype(dtype: Any, where: str) -> np.dtype:
 
 
 def _check_size(value: Any, name: str, where: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"{where}: {name} must be a positive integer, got {value!r}")
-    if value < 1:
-        raise ValueError(f"{where}: {name} must be a positive integer, got {value}")
-    return int(value)
+    return check_int(value, f"{where}: {name}", low=1)
 
 
-def _check_positive(value: Any, name: str, where: str, *, allow_zero=False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-        raise ValueError(f"{where}: {name} must be a number, got {value!r}")
-    v = float(value)
-    if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        kind = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{where}: {name} must be finite and {kind}, got {value!r}")
-    return v
+def _check_positive(value: Any, name: str, where: str) -> float:
+    return check_number(value, f"{where}: {name}", low=0, open_low=True)
 
 
 def _check_rng(rng: Any, where: str) -> np.random.Generator:
-    if not isinstance(rng, np.random.Generator):
-        raise ValueError(
-            f"{where}: rng must be a numpy Generator (np.random.default_rng(seed)), "
-            f"got {type(rng).__name__}"
-        )
-    return rng
+    return check_rng(rng, f"{where}: rng")
 
 
 def _check_same_shape(dout: Any, shape: tuple, where: str, what: str) -> np.ndarray:

@@ -313,15 +313,15 @@ def test_huber_equals_mse_half_inside_delta():
 @pytest.mark.parametrize(
     ("make", "match"),
     [
-        (lambda: Linear(0, 3, rng=rng()), "n_in must be a positive integer"),
-        (lambda: Linear(3, 2.5, rng=rng()), "n_out must be a positive integer"),
-        (lambda: Linear(True, 2, rng=rng()), "n_in must be a positive integer"),
+        (lambda: Linear(0, 3, rng=rng()), "n_in must be an integer >= 1"),
+        (lambda: Linear(3, 2.5, rng=rng()), "n_out must be an integer"),
+        (lambda: Linear(True, 2, rng=rng()), "n_in must be an integer"),
         (lambda: Linear(3, 2, rng=0), "rng must be a numpy Generator"),
         (lambda: Linear(3, 2, rng=rng(), init="xavier"), "init must be 'he' or"),
         (lambda: Linear(3, 2, rng=rng(), dtype=np.int64), "float32 or float64"),
         (lambda: MLP([4], rng=rng()), "at least"),
         (lambda: MLP("44", rng=rng()), "sizes must be a list"),
-        (lambda: MLP([4, 0, 2], rng=rng()), r"sizes\[1\] must be a positive"),
+        (lambda: MLP([4, 0, 2], rng=rng()), r"MLP: sizes\[1\] must be an integer >= 1"),
         (lambda: MLP([4, 2], rng=rng(), activation="sigmoid"), "activation must be"),
         (lambda: MLP([4, 2], rng=rng(), out_init_scale=0), "out_init_scale"),
         (lambda: MLP([4, 2], rng=None), "rng must be a numpy Generator"),
@@ -380,7 +380,7 @@ def test_loss_errors():
         huber_loss(np.zeros(2), np.zeros(3))
     with pytest.raises(ValueError, match="empty"):
         mse_loss(np.zeros(0), np.zeros(0))
-    with pytest.raises(ValueError, match="delta must be finite and > 0"):
+    with pytest.raises(ValueError, match="huber_loss: delta must be > 0"):
         huber_loss(np.zeros(2), np.zeros(2), delta=-1)
     with pytest.raises(ValueError, match="max_norm"):
         clip_grad_norm({"W": np.ones(2)}, 0)
@@ -394,7 +394,7 @@ def test_adam_errors():
         Adam({})
     with pytest.raises(ValueError, match=r"params\['W'\] must be a float32/float64"):
         Adam({"W": [0.0, 1.0]})
-    with pytest.raises(ValueError, match="lr must be finite and > 0"):
+    with pytest.raises(ValueError, match="Adam: lr must be > 0"):
         Adam(p, lr=0)
     with pytest.raises(ValueError, match="betas must be two numbers"):
         Adam(p, betas=(0.9, 1.0))
@@ -413,7 +413,7 @@ def test_load_state_errors():
         net.load_state(MLP([4, 4, 2], rng=rng()))
     with pytest.raises(ValueError, match="tau must be in"):
         net.load_state(net.copy(), tau=1.5)
-    with pytest.raises(ValueError, match="tau must be finite and > 0"):
+    with pytest.raises(ValueError, match="load_state: tau must be > 0"):
         net.load_state(net.copy(), tau=0.0)
 
 

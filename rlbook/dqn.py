@@ -188,6 +188,11 @@ class ReplayBuffer:
 class DQNConfig:
     """Hyperparameters of :func:`train_dqn`; the defaults solve CartPole-v1.
 
+    The defaults train in bursts, as rl-baselines3-zoo's CartPole settings do:
+    every 256 env steps, 128 gradient steps on batches of 64, with the target
+    network copied before each burst (``target_update_every`` is shorter than the
+    burst period) and held fixed during it.
+
     Every field's comment says what it does. ``total_steps`` counts training env
     steps; the greedy episodes of the early-stop check are not counted in it (they
     are reported in ``run.agent.eval_steps``).
@@ -196,9 +201,9 @@ class DQNConfig:
     # -- budget
     total_steps: int = 50_000  # env steps of training at most
     # -- network and optimiser
-    hidden: tuple[int, ...] = (32, 32)  # widths of the hidden ReLU layers
+    hidden: tuple[int, ...] = (64, 64)  # widths of the hidden ReLU layers
     dtype: str = "float32"  # of the networks and the buffer ("float64" for checks)
-    lr: float = 1e-3  # Adam step size
+    lr: float = 2.3e-3  # Adam step size
     max_grad_norm: float | None = 10.0  # clip the gradient's global norm (None: off)
     loss: str = "huber"  # "huber" (delta below) or "mse"
     huber_delta: float = 1.0  # where the Huber loss turns from quadratic to linear
@@ -206,19 +211,19 @@ class DQNConfig:
     gamma: float = 0.99  # discount
     double_dqn: bool = True  # argmax from the online net, value from the target net
     target_network: bool = True  # False: bootstrap from the online net itself
-    target_update_every: int = 100  # env steps between target updates
+    target_update_every: int = 10  # env steps between target updates
     tau: float = 1.0  # 1: hard copy; < 1: soft update target <- tau online + (1-tau)
     # -- replay
     replay: bool = True  # False: learn from the latest batch_size steps, in order
     buffer_size: int = 50_000  # transitions kept
     batch_size: int = 64  # transitions per gradient step
     learning_starts: int = 1_000  # env steps of pure acting before the first update
-    train_every: int = 1  # env steps between gradient steps
-    gradient_steps: int = 1  # gradient steps each time
+    train_every: int = 256  # env steps between bursts of gradient steps
+    gradient_steps: int = 128  # gradient steps in each burst (target fixed)
     # -- exploration: epsilon falls linearly from start to end over decay_steps
     epsilon_start: float = 1.0
-    epsilon_end: float = 0.05
-    epsilon_decay_steps: int = 5_000
+    epsilon_end: float = 0.04
+    epsilon_decay_steps: int = 8_000
     # -- early stop: at the end of the first episode after every early_stop_every
     # env steps, play up to early_stop_episodes greedy episodes (seeds
     # EARLY_STOP_SEED + ...); stop training when every one of them returns >=

@@ -287,8 +287,18 @@ def test_early_stop_stops_at_the_first_check_that_passes():
 
 
 def test_a_short_cartpole_run_learns():
-    # the defaults on seed 1, without the early stop: a few thousand steps suffice
-    cfg = DQNConfig(total_steps=2500, early_stop_return=None)
+    # one gradient step per env step, seed 1, no early stop: 2 500 steps suffice
+    cfg = DQNConfig(
+        total_steps=2500,
+        hidden=(32, 32),
+        lr=1e-3,
+        train_every=1,
+        gradient_steps=1,
+        target_update_every=100,
+        epsilon_decay_steps=5000,
+        epsilon_end=0.05,
+        early_stop_return=None,
+    )
     run = train_dqn(gym.make("CartPole-v1"), cfg, seed=1)
     h = run.history
     assert h["loss"].notna().sum() > 10  # reached the learning branch

@@ -1,7 +1,7 @@
 """DQN on CartPole-v1 over seeds, with ablations (chapter 5; read by chapters 6, 8).
 
 ``python -m rlbook.experiments dqn`` trains every variant on seeds 0-2 with a budget
-of 20 000 env steps per run (in parallel processes) and writes
+of 50 000 env steps per run (in parallel processes) and writes
 
 * ``data/dqn_curves.csv``: one row per training episode, columns :data:`CURVE_COLUMNS`;
 * ``data/dqn_summary.csv``: one row per run, columns :data:`SUMMARY_COLUMNS`.
@@ -78,8 +78,8 @@ VARIANTS: dict[str, dict] = {
 }
 EVAL_EPISODES = 20
 SOLVED = 475.0
-#: env-step budget per run of the committed files (DQNConfig's own is 50 000)
-TOTAL_STEPS = 20_000
+#: env-step budget per run of the committed files (DQNConfig's own)
+TOTAL_STEPS = 50_000
 
 
 def variant_config(variant: str, total_steps: int | None = None) -> DQNConfig:

@@ -1,0 +1,766 @@
+"""A tiny numpy neural network with every gradient visible (chapters 5 and 6).
+
+Layers are laid out like CS231n's: each has a ``forward`` and a ``backward`` side by
+side, and the backward pass returns the gradients *named after the parameters* they
+belong to. Nothing is read from globals and nothing is hidden in an autograd tape.
+
+API
+---
+Layers (a batch is a 2-D array, one row per example)::
+
+    layer = Linear(n_in, n_out, *, rng, init="he" | "glorot", dtype=np.float64)
+    ReLU(), Tanh()
+    out, cache = layer.forward(x)           # x (batch, n_in) -> out (batch, n_out)
+    dx, grads = layer.backward(dout, cache) # grads {"W": dL/dW, "b": dL/db} or {}
+    layer.params                            # {"W": (n_in, n_out), "b": (n_out,)}
+
+Networks::
+
+    net = MLP(sizes, *, rng, activation="relu" | "tanh", out_init_scale=1.0,
+              dtype=np.float64)            # sizes = [n_in, hidden..., n_out]
+    out, cache = net.forward(x)
+    dx, grads = net.backward(dout, cache)  # keys "W1", "b1", "W2", "b2", ...
+    net.predict(x)                         # forward without keeping a cache (acting)
+    net.params                             # the same keys, the layers' own arrays
+    target = net.copy(); target.load_state(net)           # target networks (chapter 5)
+    target.load_state(net, tau=0.005)                     # soft (Polyak) update
+    net.save(path); MLP.load(path)                        # np.savez round trip
+
+Training::
+
+    opt = Adam(net.params, lr=1e-3, betas=(0.9, 0.999), eps=1e-8)
+    loss, dpred = mse_loss(pred, target)   # or huber_loss(pred, target, delta=1.0)
+    norm = clip_grad_norm(grads, max_norm) # rescales grads in place, returns the norm
+    opt.step(grads)                        # updates net.params in place
+
+    gradient_check(f, params)              # max relative error of f's analytic
+                                           # gradient against centred differences
+
+Initialisation
+--------------
+``init="he"`` draws ``W ~ N(0, 2 / n_in)`` (He et al. 2015): a ReLU zeroes half its
+inputs on average, so doubling the variance keeps the activations' scale constant
+from layer to layer. ``init="glorot"`` draws ``W ~ U(-a, a)`` with
+``a = sqrt(6 / (n_in + n_out))`` (Glorot & Bengio 2010), the choice for ``tanh``
+whose slope is 1 near 0. Biases start at 0. :class:`MLP` picks He for ReLU and
+Glorot for tanh; ``out_init_scale`` shrinks the last layer's weights so the
+network's first outputs are close to 0 (a Q-network then starts near ``Q = 0``).
+
+Precision: float64 by default (the gradient check needs it); ``dtype=np.float32``
+halves the memory traffic and is what the DQN of chapter 5 trains with.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "MLP",
+    "Adam",
+    "Linear",
+    "ReLU",
+    "Tanh",
+    "clip_grad_norm",
+    "gradient_check",
+    "huber_loss",
+    "mse_loss",
+]
+
+_DTYPES = (np.float32, np.float64)
+
+
+def _check_dtype(dtype: Any, where: str) -> np.dtype:
+    try:
+        dt = np.dtype(dtype)
+    except TypeError:
+        dt = None
+    if dt is None or dt.type not in _DTYPES:
+        raise ValueError(f"{where}: dtype must be float32 or float64, got {dtype!r}")
+    return dt
+
+
+def _check_size(value: Any, name: str, where: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{where}: {name} must be a positive integer, got {value!r}")
+    if value < 1:
+        raise ValueError(f"{where}: {name} must be a positive integer, got {value}")
+    return int(value)
+
+
+def _check_positive(value: Any, name: str, where: str, *, allow_zero=False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+        raise ValueError(f"{where}: {name} must be a number, got {value!r}")
+    v = float(value)
+    if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        kind = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{where}: {name} must be finite and {kind}, got {value!r}")
+    return v
+
+
+def _check_rng(rng: Any, where: str) -> np.random.Generator:
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError(
+            f"{where}: rng must be a numpy Generator (np.random.default_rng(seed)), "
+            f"got {type(rng).__name__}"
+        )
+    return rng
+
+
+def _check_same_shape(dout: Any, shape: tuple, where: str, what: str) -> np.ndarray:
+    dout = np.asarray(dout)
+    if dout.shape != shape:
+        raise ValueError(
+            f"{where}: {what} has shape {dout.shape}, expected {shape} "
+            "(the shape of the forward output)"
+        )
+    return dout
+
+
+# --------------------------------------------------------------------------- layers
+
+
+class Linear:
+    """Affine layer ``out = x @ W + b``.
+
+    Parameters
+    ----------
+    n_in, n_out : int
+        Input and output widths: ``W`` is ``(n_in, n_out)``, ``b`` is ``(n_out,)``.
+    rng : numpy.random.Generator
+        Draws the initial weights.
+    init : {"he", "glorot"}
+        He normal (for ReLU networks) or Glorot uniform (for tanh); see the module
+        docstring for the reason.
+    dtype : float32 or float64
+    name : str
+        Used in error messages (an :class:`MLP` names its layers "layer 1", ...).
+
+    Examples
+    --------
+    >>> layer = Linear(3, 2, rng=np.random.default_rng(0))
+    >>> out, cache = layer.forward(np.ones((5, 3)))
+    >>> out.shape
+    (5, 2)
+    >>> dx, grads = layer.backward(np.ones((5, 2)), cache)
+    >>> dx.shape, grads["W"].shape, grads["b"].tolist()
+    ((5, 3), (3, 2), [5.0, 5.0])
+    """
+
+    def __init__(
+        self,
+        n_in: int,
+        n_out: int,
+        *,
+        rng: np.random.Generator,
+        init: str = "he",
+        dtype: Any = np.float64,
+        name: str | None = None,
+    ) -> None:
+        where = name or "Linear"
+        self.n_in = _check_size(n_in, "n_in", where)
+        self.n_out = _check_size(n_out, "n_out", where)
+        self.name = name or f"Linear({self.n_in}, {self.n_out})"
+        rng = _check_rng(rng, self.name)
+        self.dtype = _check_dtype(dtype, self.name)
+        if init == "he":
+            W = rng.normal(0.0, np.sqrt(2.0 / self.n_in), (self.n_in, self.n_out))
+        elif init == "glorot":
+            a = np.sqrt(6.0 / (self.n_in + self.n_out))
+            W = rng.uniform(-a, a, (self.n_in, self.n_out))
+        else:
+            raise ValueError(
+                f"{self.name}: init must be 'he' or 'glorot', got {init!r}"
+            )
+        self.W = W.astype(self.dtype)
+        self.b = np.zeros(self.n_out, dtype=self.dtype)
+
+    @property
+    def params(self) -> dict[str, np.ndarray]:
+        """``{"W": W, "b": b}``: the layer's own arrays (updating them in place
+        updates the layer)."""
+        return {"W": self.W, "b": self.b}
+
+    def _check_input(self, x: Any) -> np.ndarray:
+        x = np.asarray(x, dtype=self.dtype)
+        if x.ndim != 2 or x.shape[1] != self.n_in:
+            raise ValueError(
+                f"{self.name} expects input of shape (batch, {self.n_in}), "
+                f"got {x.shape}"
+            )
+        return x
+
+    def forward(self, x: Any) -> tuple[np.ndarray, np.ndarray]:
+        """``out = x W + b`` for a batch ``x`` of shape (batch, n_in); the cache is
+        ``x`` (the backward pass needs it for ``dW``)."""
+        x = self._check_input(x)
+        return x @ self.W + self.b, x
+
+    def backward(
+        self, dout: Any, cache: np.ndarray
+    ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Gradients of a loss L given ``dout = dL/dout`` (batch, n_out):
+
+        ``dL/dx = dout W^T``, ``dL/dW = x^T dout`` (summed over the batch by the
+        product), ``dL/db = sum over the batch of dout``.
+        """
+        x = cache
+        dout = _check_same_shape(dout, (x.shape[0], self.n_out), self.name, "dout")
+        return dout @ self.W.T, {"W": x.T @ dout, "b": dout.sum(axis=0)}
+
+
+class ReLU:
+    """``out = max(x, 0)`` elementwise; no parameters.
+
+    Examples
+    --------
+    >>> out, cache = ReLU().forward(np.array([[-1.0, 2.0]]))
+    >>> out.tolist(), ReLU().backward(np.array([[5.0, 5.0]]), cache)[0].tolist()
+    ([[0.0, 2.0]], [[0.0, 5.0]])
+    """
+
+    def __init__(self, name: str = "ReLU") -> None:
+        self.name = name
+        self.params: dict[str, np.ndarray] = {}
+
+    def forward(self, x: Any) -> tuple[np.ndarray, np.ndarray]:
+        """The cache is the mask ``x > 0``: the slope is 1 there and 0 elsewhere."""
+        x = np.asarray(x)
+        mask = x > 0
+        return x * mask, mask
+
+    def backward(self, dout: Any, cache: np.ndarray) -> tuple[np.ndarray, dict]:
+        """``dL/dx = dout * [x > 0]``."""
+        dout = _check_same_shape(dout, cache.shape, self.name, "dout")
+        return dout * cache, {}
+
+
+class Tanh:
+    """``out = tanh(x)`` elementwise; no parameters.
+
+    Examples
+    --------
+    >>> out, cache = Tanh().forward(np.zeros((1, 2)))
+    >>> Tanh().backward(np.ones((1, 2)), cache)[0].tolist()
+    [[1.0, 1.0]]
+    """
+
+    def __init__(self, name: str = "Tanh") -> None:
+        self.name = name
+        self.params: dict[str, np.ndarray] = {}
+
+    def forward(self, x: Any) -> tuple[np.ndarray, np.ndarray]:
+        """The cache is the output: ``d tanh(x)/dx = 1 - tanh(x)^2``."""
+        out = np.tanh(np.asarray(x))
+        return out, out
+
+    def backward(self, dout: Any, cache: np.ndarray) -> tuple[np.ndarray, dict]:
+        """``dL/dx = dout * (1 - out^2)``."""
+        dout = _check_same_shape(dout, cache.shape, self.name, "dout")
+        return dout * (1.0 - cache * cache), {}
+
+
+_ACTIVATIONS = {"relu": (ReLU, "he"), "tanh": (Tanh, "glorot")}
+
+
+# --------------------------------------------------------------------------- MLP
+
+
+class MLP:
+    """A multilayer perceptron ``Linear -> act -> ... -> Linear`` (no activation on
+    the output: Q-values and logits are unbounded).
+
+    Parameters
+    ----------
+    sizes : sequence of int
+        ``[n_in, hidden_1, ..., n_out]``, at least two entries.
+    rng : numpy.random.Generator
+        Draws every initial weight.
+    activation : {"relu", "tanh"}
+        Hidden activation; it also picks the initialisation (He for ReLU, Glorot
+        for tanh).
+    out_init_scale : float
+        Multiplies the output layer's initial weights (e.g. 0.01 for outputs that
+        start near 0).
+    dtype : float32 or float64
+
+    Attributes
+    ----------
+    layers : list
+        ``[Linear, act, Linear, ..., Linear]``.
+    params : dict
+        ``"W1", "b1", ..., "WL", "bL"``: the layers' own arrays, so an optimiser
+        updating them in place trains the network.
+
+    Examples
+    --------
+    >>> net = MLP([4, 8, 2], rng=np.random.default_rng(0))
+    >>> out, cache = net.forward(np.zeros((3, 4)))
+    >>> out.shape, sorted(net.params)
+    ((3, 2), ['W1', 'W2', 'b1', 'b2'])
+    >>> dx, grads = net.backward(np.ones((3, 2)), cache)
+    >>> sorted(grads) == sorted(net.params)
+    True
+    """
+
+    def __init__(
+        self,
+        sizes: Sequence[int],
+        *,
+        rng: np.random.Generator,
+        activation: str = "relu",
+        out_init_scale: float = 1.0,
+        dtype: Any = np.float64,
+    ) -> None:
+        if isinstance(sizes, (str, bytes)) or not isinstance(sizes, Sequence):
+            raise ValueError(f"MLP: sizes must be a list of integers, got {sizes!r}")
+        if len(sizes) < 2:
+            raise ValueError(
+                f"MLP: sizes needs at least [n_in, n_out], got {list(sizes)!r}"
+            )
+        self.sizes = [_check_size(n, f"sizes[{i}]", "MLP") for i, n in enumerate(sizes)]
+        if activation not in _ACTIVATIONS:
+            raise ValueError(
+                f"MLP: activation must be 'relu' or 'tanh', got {activation!r}"
+            )
+        self.activation = activation
+        self.out_init_scale = _check_positive(out_init_scale, "out_init_scale", "MLP")
+        self.dtype = _check_dtype(dtype, "MLP")
+        _check_rng(rng, "MLP")
+        act_cls, init = _ACTIVATIONS[activation]
+        self.layers: list[Any] = []
+        self.params: dict[str, np.ndarray] = {}
+        n_linear = len(self.sizes) - 1
+        for i in range(n_linear):
+            name = f"layer {i + 1} (Linear {self.sizes[i]}->{self.sizes[i + 1]})"
+            lin = Linear(
+                self.sizes[i],
+                self.sizes[i + 1],
+                rng=rng,
+                init=init,
+                dtype=self.dtype,
+                name=name,
+            )
+            if i == n_linear - 1 and self.out_init_scale != 1.0:
+                lin.W *= self.dtype.type(self.out_init_scale)
+            self.layers.append(lin)
+            self.params[f"W{i + 1}"] = lin.W
+            self.params[f"b{i + 1}"] = lin.b
+            if i < n_linear - 1:
+                self.layers.append(act_cls(name=f"{activation} after layer {i + 1}"))
+        self._linear = self.layers[::2]
+
+    @property
+    def n_in(self) -> int:
+        return self.sizes[0]
+
+    @property
+    def n_out(self) -> int:
+        return self.sizes[-1]
+
+    def _check_input(self, x: Any) -> np.ndarray:
+        x = np.asarray(x, dtype=self.dtype)
+        if x.ndim != 2 or x.shape[1] != self.sizes[0]:
+            raise ValueError(
+                f"MLP{self.sizes} expects input of shape (batch, {self.sizes[0]}), "
+                f"got {x.shape}"
+            )
+        return x
+
+    def forward(self, x: Any) -> tuple[np.ndarray, list]:
+        """Run every layer; the cache is the list of the layers' caches."""
+        x = self._check_input(x)
+        caches = []
+        for layer in self.layers:
+            x, c = layer.forward(x)
+            caches.append(c)
+        return x, caches
+
+    def backward(
+        self, dout: Any, cache: list
+    ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Backpropagate ``dout = dL/d(output)`` through the layers in reverse;
+        returns ``dL/dx`` and the gradients keyed like :attr:`params`."""
+        grads: dict[str, np.ndarray] = {}
+        k = len(self._linear)
+        for layer, c in zip(reversed(self.layers), reversed(cache), strict=True):
+            dout, g = layer.backward(dout, c)
+            if g:
+                grads[f"W{k}"], grads[f"b{k}"] = g["W"], g["b"]
+                k -= 1
+        return dout, grads
+
+    def predict(self, x: Any) -> np.ndarray:
+        """The forward pass without a cache (for acting and for target values)."""
+        x = self._check_input(x)
+        last = len(self._linear) - 1
+        relu = self.activation == "relu"
+        for i, lin in enumerate(self._linear):
+            x = x @ lin.W + lin.b
+            if i < last:
+                x = np.maximum(x, 0, out=x) if relu else np.tanh(x, out=x)
+        return x
+
+    __call__ = predict
+
+    def copy(self) -> MLP:
+        """An independent network with the same sizes and a copy of the weights
+        (how a target network starts)."""
+        new = object.__new__(MLP)
+        new.sizes = list(self.sizes)
+        new.activation = self.activation
+        new.out_init_scale = self.out_init_scale
+        new.dtype = self.dtype
+        act_cls, _ = _ACTIVATIONS[self.activation]
+        new.layers, new.params = [], {}
+        for layer in self.layers:
+            if isinstance(layer, Linear):
+                lin = object.__new__(Linear)
+                lin.__dict__.update(layer.__dict__)
+                lin.W, lin.b = layer.W.copy(), layer.b.copy()
+                k = len(new.layers) // 2 + 1
+                new.params[f"W{k}"], new.params[f"b{k}"] = lin.W, lin.b
+                new.layers.append(lin)
+            else:
+                new.layers.append(act_cls(name=layer.name))
+        new._linear = new.layers[::2]
+        return new
+
+    def load_state(self, other: MLP, tau: float = 1.0) -> None:
+        """Copy ``other``'s weights into this network, in place.
+
+        With ``tau < 1`` this is the soft (Polyak) update of a target network,
+        ``theta <- tau * theta_other + (1 - tau) * theta``; ``tau = 1`` is the hard
+        copy.
+        """
+        if not isinstance(other, MLP) or other.sizes != self.sizes:
+            got = other.sizes if isinstance(other, MLP) else type(other).__name__
+            raise ValueError(
+                f"load_state: other must be an MLP with sizes {self.sizes}, got {got}"
+            )
+        tau = _check_positive(tau, "tau", "load_state")
+        if tau > 1:
+            raise ValueError(f"load_state: tau must be in (0, 1], got {tau}")
+        for k, p in self.params.items():
+            if tau == 1.0:
+                np.copyto(p, other.params[k], casting="same_kind")
+            else:
+                p *= 1.0 - tau
+                p += tau * other.params[k]
+
+    def save(self, path: str | Path) -> None:
+        """Write sizes, activation and weights to ``path`` with ``np.savez``."""
+        np.savez(
+            path,
+            sizes=np.array(self.sizes),
+            activation=np.array(self.activation),
+            dtype=np.array(self.dtype.name),
+            **self.params,
+        )
+
+    @classmethod
+    def load(cls, path: str | Path) -> MLP:
+        """Rebuild a network written by :meth:`save`."""
+        with np.load(path, allow_pickle=False) as data:
+            missing = {"sizes", "activation", "dtype"} - set(data.files)
+            if missing:
+                raise ValueError(
+                    f"MLP.load: {path} is not a saved MLP (missing {sorted(missing)})"
+                )
+            net = cls(
+                [int(n) for n in data["sizes"]],
+                rng=np.random.default_rng(0),
+                activation=str(data["activation"]),
+                dtype=str(data["dtype"]),
+            )
+            for k, p in net.params.items():
+                if k not in data.files or data[k].shape != p.shape:
+                    raise ValueError(f"MLP.load: {path} has no {k} of shape {p.shape}")
+                p[...] = data[k]
+        return net
+
+
+# --------------------------------------------------------------------------- Adam
+
+
+class Adam:
+    """Adam (Kingma & Ba 2015), updating the given arrays in place.
+
+    For each parameter ``p`` with gradient ``g`` at step ``t = 1, 2, ...``::
+
+        m = beta1 m + (1 - beta1) g          v = beta2 v + (1 - beta2) g^2
+        p -= lr * (m / (1 - beta1^t)) / (sqrt(v / (1 - beta2^t)) + eps)
+
+    Parameters
+    ----------
+    params : dict of str to ndarray
+        The arrays to train (e.g. ``MLP.params``); updated in place.
+    lr : float
+    betas : (float, float)
+        Decay rates of the first and second moment estimates, each in [0, 1).
+    eps : float
+
+    Examples
+    --------
+    The first step moves every entry by ``lr`` against the gradient's sign:
+
+    >>> p = {"w": np.array([1.0, -1.0])}
+    >>> Adam(p, lr=0.1).step({"w": np.array([3.0, -0.5])})
+    >>> p["w"].round(6).tolist()
+    [0.9, -0.9]
+    """
+
+    def __init__(
+        self,
+        params: Mapping[str, np.ndarray],
+        lr: float = 1e-3,
+        betas: tuple[float, float] = (0.9, 0.999),
+        eps: float = 1e-8,
+    ) -> None:
+        if not isinstance(params, Mapping) or not params:
+            raise ValueError("Adam: params must be a non-empty dict of arrays")
+        for k, p in params.items():
+            if not isinstance(p, np.ndarray) or p.dtype.type not in _DTYPES:
+                raise ValueError(
+                    f"Adam: params[{k!r}] must be a float32/float64 ndarray, "
+                    f"got {type(p).__name__}"
+                )
+        self.params = params
+        self.lr = _check_positive(lr, "lr", "Adam")
+        if (
+            not isinstance(betas, (tuple, list))
+            or len(betas) != 2
+            or not all(isinstance(b, (int, float)) and 0 <= b < 1 for b in betas)
+        ):
+            raise ValueError(
+                f"Adam: betas must be two numbers in [0, 1), got {betas!r}"
+            )
+        self.beta1, self.beta2 = float(betas[0]), float(betas[1])
+        self.eps = _check_positive(eps, "eps", "Adam")
+        self.t = 0
+        self.m = {k: np.zeros_like(p) for k, p in params.items()}
+        self.v = {k: np.zeros_like(p) for k, p in params.items()}
+
+    def step(self, grads: Mapping[str, np.ndarray]) -> None:
+        """One update of every parameter from ``grads`` (same keys and shapes)."""
+        if grads.keys() != self.params.keys():
+            raise ValueError(
+                f"Adam.step: grads has keys {sorted(grads)}, "
+                f"expected {sorted(self.params)}"
+            )
+        self.t += 1
+        b1, b2 = self.beta1, self.beta2
+        # bias corrections folded into the step size and eps
+        c1 = 1.0 - b1**self.t
+        c2 = np.sqrt(1.0 - b2**self.t)
+        step = self.lr * c2 / c1
+        eps = self.eps * c2
+        for k, p in self.params.items():
+            g = grads[k]
+            if g.shape != p.shape:
+                raise ValueError(
+                    f"Adam.step: grads[{k!r}] has shape {g.shape}, "
+                    f"params[{k!r}] has shape {p.shape}"
+                )
+            m, v = self.m[k], self.v[k]
+            m *= b1
+            m += (1.0 - b1) * g
+            v *= b2
+            v += (1.0 - b2) * (g * g)
+            p -= step * m / (np.sqrt(v) + eps)
+
+
+# --------------------------------------------------------------------------- losses
+
+
+def _check_pair(pred: Any, target: Any, where: str) -> tuple[np.ndarray, np.ndarray]:
+    pred, target = np.asarray(pred), np.asarray(target)
+    if pred.shape != target.shape:
+        raise ValueError(
+            f"{where}: pred has shape {pred.shape} but target has shape "
+            f"{target.shape}; they must match"
+        )
+    if pred.size == 0:
+        raise ValueError(f"{where}: pred and target are empty")
+    return pred, target
+
+
+def mse_loss(pred: Any, target: Any) -> tuple[float, np.ndarray]:
+    """Mean squared error ``L = mean((pred - target)^2)`` and ``dL/dpred``.
+
+    Returns
+    -------
+    loss : float
+    dpred : ndarray, the shape of ``pred``
+        ``2 (pred - target) / N`` with ``N`` the number of entries.
+
+    Examples
+    --------
+    >>> loss, d = mse_loss(np.array([1.0, 3.0]), np.array([0.0, 0.0]))
+    >>> float(loss), d.tolist()
+    (5.0, [1.0, 3.0])
+    """
+    pred, target = _check_pair(pred, target, "mse_loss")
+    diff = pred - target
+    return float(np.mean(diff * diff)), diff * (2.0 / diff.size)
+
+
+def huber_loss(pred: Any, target: Any, delta: float = 1.0) -> tuple[float, np.ndarray]:
+    """Huber loss, the mean of ``d^2 / 2`` where ``|d| <= delta`` and
+    ``delta (|d| - delta / 2)`` beyond (``d = pred - target``), and ``dL/dpred``.
+
+    Quadratic for small errors, linear for large ones, so one surprising target
+    cannot produce a huge gradient: ``dL/dpred = clip(d, -delta, delta) / N``.
+    With ``delta = 1`` it is PyTorch's ``smooth_l1_loss`` (what DQN's error clipping
+    amounts to).
+
+    Examples
+    --------
+    >>> loss, d = huber_loss(np.array([0.5, 3.0]), np.zeros(2))
+    >>> float(loss), d.tolist()
+    (1.3125, [0.25, 0.5])
+    """
+    pred, target = _check_pair(pred, target, "huber_loss")
+    delta = _check_positive(delta, "delta", "huber_loss")
+    diff = pred - target
+    a = np.abs(diff)
+    quad = np.minimum(a, delta)
+    loss = np.mean(quad * (a - 0.5 * quad))  # = d^2/2 inside, delta(|d|-delta/2) out
+    return float(loss), np.clip(diff, -delta, delta) / diff.size
+
+
+def clip_grad_norm(grads: Mapping[str, np.ndarray], max_norm: float) -> float:
+    """Rescale ``grads`` in place so their global L2 norm is at most ``max_norm``.
+
+    Returns the norm *before* clipping (as PyTorch's ``clip_grad_norm_`` does).
+
+    Examples
+    --------
+    >>> g = {"W": np.array([3.0]), "b": np.array([4.0])}
+    >>> clip_grad_norm(g, 1.0), g["W"].tolist(), g["b"].tolist()
+    (5.0, [0.6], [0.8])
+    """
+    if not isinstance(grads, Mapping):
+        raise ValueError("clip_grad_norm: grads must be a dict of arrays")
+    max_norm = _check_positive(max_norm, "max_norm", "clip_grad_norm")
+    norm = float(np.sqrt(sum(float(np.vdot(g, g)) for g in grads.values())))
+    if norm > max_norm:
+        scale = max_norm / (norm + 1e-12)
+        for g in grads.values():
+            g *= scale
+    return norm
+
+
+# --------------------------------------------------------------------------- check
+
+
+def gradient_check(
+    f: Callable[[], Any],
+    params: Mapping[str, np.ndarray],
+    grads: Mapping[str, np.ndarray] | None = None,
+    *,
+    eps: float = 1e-6,
+    atol: float = 1e-10,
+    max_entries: int | None = None,
+    rng: np.random.Generator | None = None,
+) -> float:
+    """Largest relative error between analytic gradients and centred differences.
+
+    For each entry ``p_i`` of each array in ``params`` (changed in place and put
+    back), the numerical derivative is ``(f(p_i + eps) - f(p_i - eps)) / (2 eps)``
+    and the relative error is ``|analytic - numeric| / max(|analytic|, |numeric|,
+    atol)``. A correct backward pass gives about 1e-8 or less in float64; a wrong
+    one gives errors of order 1.
+
+    Parameters
+    ----------
+    f : callable
+        ``f()`` computes the loss from the current values of ``params``; it returns
+        either the loss (then pass ``grads``) or ``(loss, grads)``.
+    params : dict of str to float64 ndarray
+        The arrays to perturb (e.g. ``net.params``, or ``{"x": x}`` for an input).
+    grads : dict, optional
+        The analytic gradients, keyed like ``params``; default: ``f()[1]``.
+    eps : float
+        Half-width of the centred difference.
+    atol : float
+        Floor of the denominator, so two gradients that are both ~0 count as equal.
+    max_entries : int, optional
+        Check at most this many randomly chosen entries per array (drawn from
+        ``rng``); default: all of them.
+    rng : numpy.random.Generator, optional
+        Needed with ``max_entries``.
+
+    Returns
+    -------
+    float
+        The maximum relative error over every checked entry.
+
+    Examples
+    --------
+    >>> x = {"x": np.array([1.0, -2.0])}
+    >>> def f():  # L = sum(x^3), dL/dx = 3 x^2
+    ...     return float(np.sum(x["x"] ** 3)), {"x": 3 * x["x"] ** 2}
+    >>> err = gradient_check(f, x)
+    >>> err < 1e-8
+    True
+    """
+    if not callable(f):
+        raise ValueError("gradient_check: f must be callable, f() -> loss")
+    if not isinstance(params, Mapping) or not params:
+        raise ValueError("gradient_check: params must be a non-empty dict of arrays")
+    for k, p in params.items():
+        if not isinstance(p, np.ndarray) or p.dtype != np.float64:
+            got = p.dtype if isinstance(p, np.ndarray) else type(p).__name__
+            raise ValueError(
+                f"gradient_check: params[{k!r}] must be a float64 ndarray "
+                f"(finite differences in float32 are too coarse), got {got}"
+            )
+    eps = _check_positive(eps, "eps", "gradient_check")
+    if grads is None:
+        out = f()
+        if not (isinstance(out, tuple) and len(out) == 2):
+            raise ValueError(
+                "gradient_check: without grads, f() must return (loss, grads)"
+            )
+        grads = out[1]
+    if max_entries is not None:
+        max_entries = _check_size(max_entries, "max_entries", "gradient_check")
+        if rng is None:
+            raise ValueError("gradient_check: max_entries needs an rng to pick entries")
+
+    def loss() -> float:
+        out = f()
+        return float(out[0] if isinstance(out, tuple) else out)
+
+    worst = 0.0
+    for k, p in params.items():
+        if k not in grads:
+            raise ValueError(f"gradient_check: no analytic gradient for {k!r}")
+        g = np.asarray(grads[k], dtype=np.float64)
+        if g.shape != p.shape:
+            raise ValueError(
+                f"gradient_check: gradient of {k!r} has shape {g.shape}, "
+                f"the parameter has shape {p.shape}"
+            )
+        if not p.flags.c_contiguous:
+            raise ValueError(f"gradient_check: params[{k!r}] must be contiguous")
+        flat, gflat = p.reshape(-1), g.reshape(-1)
+        idx = np.arange(flat.size)
+        if max_entries is not None and flat.size > max_entries:
+            idx = rng.choice(flat.size, size=max_entries, replace=False)
+        for i in idx:
+            old = flat[i]
+            flat[i] = old + eps
+            up = loss()
+            flat[i] = old - eps
+            down = loss()
+            flat[i] = old
+            num = (up - down) / (2 * eps)
+            ana = gflat[i]
+            err = abs(ana - num) / max(abs(ana), abs(num), atol)
+            worst = max(worst, float(err))
+    return worst

@@ -1,0 +1,1185 @@
+"""Policy gradients and actor-critic (chapter 6).
+
+A *softmax policy* turns a score per action into probabilities,
+
+.. math:: \\pi_\\theta(a \\mid s) = \\frac{e^{z_a(s)}}{\\sum_b e^{z_b(s)}},
+
+with the scores (*logits*) ``z(s)`` linear in features of the state
+(:class:`LinearSoftmaxPolicy`) or the output of a small network
+(:class:`MLPSoftmaxPolicy`). Its log-probability has an exact gradient: for the
+linear policy ``z = x @ W + b``,
+
+.. math:: \\nabla_W \\log \\pi(a \\mid s) = x \\,(e_a - \\pi(\\cdot \\mid s))^\\top,
+
+the outer product of the features with "one-hot of the action taken minus the
+probabilities".
+
+The policy-gradient theorem in REINFORCE form says the gradient of the expected return
+:math:`J(\\theta) = E[\\sum_t \\gamma^t r_{t+1}]` is
+
+.. math:: \\nabla J(\\theta) = E\\Big[\\sum_t \\nabla \\log \\pi(a_t \\mid s_t)\\,
+          (G_t - b(s_t))\\Big],\\qquad G_t = \\sum_{k \\ge t} \\gamma^{k-t} r_{k+1},
+
+every action weighted by the return *from its step on* (the seed text weights it by
+the reward of its own step only, :math:`\\gamma^t r_t \\log \\pi(a_t \\mid s_t)`, which
+ignores every reward the action causes later; :class:`TwoStepMDP` measures what that
+does), minus any baseline ``b`` that does not depend on the action. Actor-critic
+methods replace ``G_t - b(s_t)`` by an advantage estimated with a learned value
+function (the critic): the TD error, or its exponentially weighted sum GAE(λ)
+(:func:`gae`).
+
+Learners: :func:`train_reinforce` and :func:`train_actor_critic`, both returning a
+:class:`rlbook.rollout.TrainingRun` whose agent (:class:`PolicyGradientAgent`) has
+``choose_action`` (samples from π) and ``greedy_action`` (the most probable action).
+Conventions: a step that *terminates* the episode has no value after it; a step cut
+by a time limit (*truncated*) or by the end of a rollout segment bootstraps from the
+critic's value of the state it reached.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+__all__ = [
+    "ActorCriticConfig",
+    "LinearSoftmaxPolicy",
+    "PolicyGradientAgent",
+    "ReinforceConfig",
+    "TwoStepMDP",
+    "gae",
+    "returns_to_go",
+    "softmax",
+    "td_errors",
+    "train_actor_critic",
+    "train_reinforce",
+]
+
+
+# ------------------------------------------------------------------ validation
+def _check_number(value: Any, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be finite, got {v!r}")
+    return v
+
+
+def _check_positive(value: Any, name: str) -> float:
+    v = _check_number(value, name)
+    if v <= 0:
+        raise ValueError(f"{name} must be > 0, got {v:g}")
+    return v
+
+
+def _check_unit(value: Any, name: str) -> float:
+    v = _check_number(value, name)
+    if not 0.0 <= v <= 1.0:
+        raise ValueError(f"{name} must be in [0, 1], got {v:g}")
+    return v
+
+
+def _check_int(value: Any, name: str, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    if value < low:
+        raise ValueError(f"{name} must be >= {low}, got {value}")
+    return int(value)
+
+
+def _as_vector(value: Any, name: str, length: int | None = None) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim != 1:
+        raise ValueError(f"{name} must be one-dimensional, got shape {arr.shape}")
+    if length is not None and arr.size != length:
+        raise ValueError(
+            f"{name} has {arr.size} entries; it must have one per step ({length})"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr!r}")
+    return arr
+
+
+# ------------------------------------------------------------------ the math
+def softmax(logits: Any) -> np.ndarray:
+    """Probabilities :math:`e^{z_a} / \\sum_b e^{z_b}` along the last axis.
+
+    Computed as ``exp(z - max z)`` so large logits do not overflow.
+
+    Examples
+    --------
+    >>> softmax([0.0, np.log(3.0)]).round(3).tolist()
+    [0.25, 0.75]
+    >>> softmax([[1000.0, 1000.0]]).tolist()
+    [[0.5, 0.5]]
+    """
+    z = np.asarray(logits, dtype=float)
+    z = z - z.max(axis=-1, keepdims=True)
+    e = np.exp(z)
+    return e / e.sum(axis=-1, keepdims=True)
+
+
+def returns_to_go(rewards: Any, gamma: float) -> np.ndarray:
+    """:math:`G_t = r_{t+1} + \\gamma G_{t+1}` for every step of one episode.
+
+    ``rewards[t]`` is the reward of step ``t``; the result has the same length, with
+    ``G[T-1] = rewards[T-1]`` (nothing after the last step). Chapter 1 derives it
+    (Exercise 1.2); chapter 6 weights every action by it.
+
+    Examples
+    --------
+    >>> returns_to_go([1.0, 1.0, 1.0], 0.5).tolist()
+    [1.75, 1.5, 1.0]
+    """
+    r = _as_vector(rewards, "rewards")
+    g = _check_unit(gamma, "gamma")
+    G = np.empty_like(r)
+    running = 0.0
+    for t in range(r.size - 1, -1, -1):
+        running = r[t] + g * running
+        G[t] = running
+    return G
+
+
+def _step_arrays(rewards, values, next_values, terminated, gamma):
+    r = _as_vector(rewards, "rewards")
+    T = r.size
+    v = _as_vector(values, "values", T)
+    v_next = _as_vector(next_values, "next_values", T)
+    done = np.asarray(terminated)
+    if done.ndim == 0:
+        if not isinstance(terminated, (bool, np.bool_)):
+            raise ValueError(f"terminated must be a bool or bools, got {terminated!r}")
+        done = np.zeros(T, dtype=bool)
+        if T:
+            done[-1] = bool(terminated)
+    elif done.dtype != bool or done.shape != (T,):
+        raise ValueError(
+            f"terminated must be one bool per step (shape ({T},)), got "
+            f"{done.dtype} of shape {done.shape}"
+        )
+    return r, v, v_next, done, _check_unit(gamma, "gamma")
+
+
+def td_errors(
+    rewards: Any, values: Any, next_values: Any, terminated: Any, gamma: float
+) -> np.ndarray:
+    """One-step TD errors, :math:`\\delta_t = r_{t+1} + \\gamma (1 - d_t)\\, V(s_{t+1})
+    - V(s_t)`.
+
+    Parameters
+    ----------
+    rewards, values, next_values : array_like, shape (T,)
+        ``r_{t+1}``, ``V(s_t)`` and ``V(s_{t+1})`` for steps ``t = 0..T-1``.
+    terminated : bool or array of T bools
+        ``d_t``: step ``t`` ended the episode, so nothing is bootstrapped after it.
+        A single bool applies to the last step (one episode or segment).
+    gamma : float in [0, 1]
+
+    Examples
+    --------
+    >>> td_errors([1.0, 1.0], [0.5, 0.5], [0.5, 9.0], True, 0.9).tolist()
+    [0.95, 0.5]
+    """
+    r, v, v_next, done, g = _step_arrays(
+        rewards, values, next_values, terminated, gamma
+    )
+    return r + g * (1.0 - done) * v_next - v
+
+
+def gae(
+    rewards: Any,
+    values: Any,
+    next_values: Any,
+    terminated: Any,
+    gamma: float,
+    lam: float,
+) -> np.ndarray:
+    """Generalized advantage estimates GAE(λ) (Schulman et al., 2016).
+
+    .. math:: \\hat A_t = \\delta_t + \\gamma\\lambda (1 - d_t)\\, \\hat A_{t+1},
+              \\qquad \\hat A_T = 0,
+
+    with :math:`\\delta_t` the TD errors of :func:`td_errors`. ``lam = 0`` gives the
+    TD error itself (one-step actor-critic); ``lam = 1`` gives
+    :math:`G_t - V(s_t)`, the Monte Carlo advantage (plus the discounted value of
+    the last state when the segment was cut rather than terminated).
+
+    Parameters are those of :func:`td_errors`, plus ``lam`` in [0, 1].
+
+    Examples
+    --------
+    >>> r, v = [1.0, 1.0, 1.0], [0.0, 0.0, 0.0]
+    >>> gae(r, v, v, True, 0.5, 1.0).tolist()       # = returns to go
+    [1.75, 1.5, 1.0]
+    """
+    lam = _check_unit(lam, "lam")
+    r, v, v_next, done, g = _step_arrays(
+        rewards, values, next_values, terminated, gamma
+    )
+    delta = r + g * (1.0 - done) * v_next - v
+    A = np.empty_like(delta)
+    running = 0.0
+    for t in range(delta.size - 1, -1, -1):
+        running = delta[t] + g * lam * (1.0 - done[t]) * running
+        A[t] = running
+    return A
+
+
+# ------------------------------------------------------------------ policies
+def _as_batch(x: Any, n_features: int, name: str = "x") -> tuple[np.ndarray, bool]:
+    """``x`` as a (batch, n_features) float array, and whether it was one state."""
+    arr = np.asarray(x, dtype=float)
+    single = arr.ndim == 1
+    if single:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != n_features:
+        raise ValueError(
+            f"{name} must have shape ({n_features},) or (batch, {n_features}), "
+            f"got {np.shape(x)}"
+        )
+    return arr, single
+
+
+def _as_actions(actions: Any, n: int, n_actions: int) -> np.ndarray:
+    a = np.asarray(actions)
+    if a.ndim == 0:
+        a = a[None]
+    if a.shape != (n,) or not np.issubdtype(a.dtype, np.integer):
+        raise ValueError(
+            f"actions must be {n} integer(s), one per row of x, got {actions!r}"
+        )
+    if np.any((a < 0) | (a >= n_actions)):
+        bad = int(a[(a < 0) | (a >= n_actions)][0])
+        raise ValueError(f"action {bad} is out of range for {n_actions} actions")
+    return a.astype(np.intp)
+
+
+def _score_weights(probs: np.ndarray, actions: np.ndarray, weights: Any) -> np.ndarray:
+    """``w_n (e_{a_n} - pi(.|x_n))``: the gradient of ``sum_n w_n log pi(a_n|x_n)``
+    with respect to the logits, one row per example."""
+    n = probs.shape[0]
+    if weights is None:
+        w = np.ones(n)
+    else:
+        w = np.asarray(weights, dtype=float).reshape(-1)
+        if w.shape != (n,) or not np.all(np.isfinite(w)):
+            raise ValueError(
+                f"weights must be {n} finite number(s), one per row of x, got "
+                f"shape {np.shape(weights)}"
+            )
+    dz = -probs
+    dz[np.arange(n), actions] += 1.0
+    return dz * w[:, None]
+
+
+class LinearSoftmaxPolicy:
+    """Softmax policy with logits linear in the features: ``z = x @ W + b``.
+
+    Parameters
+    ----------
+    n_features : int
+        Length of a feature vector ``x`` (for CartPole, the 4 state variables).
+    n_actions : int
+    init_scale : float
+        Standard deviation of the initial ``W`` (0 starts from the uniform policy).
+    rng : numpy.random.Generator, optional
+        Draws the initial weights when ``init_scale > 0``.
+
+    Attributes
+    ----------
+    params : dict
+        ``{"W": (n_features, n_actions), "b": (n_actions,)}``, updated in place by an
+        optimiser (:class:`rlbook.nn.Adam`).
+
+    Examples
+    --------
+    >>> pi = LinearSoftmaxPolicy(2, 3)
+    >>> pi.probs([1.0, -1.0]).round(3).tolist()       # W = 0: uniform
+    [0.333, 0.333, 0.333]
+    >>> g = pi.grad_log_prob([1.0, -1.0], 2)         # x (e_2 - pi)
+    >>> g["W"].round(3).tolist()
+    [[-0.333, -0.333, 0.667], [0.333, 0.333, -0.667]]
+    """
+
+    def __init__(
+        self,
+        n_features: int,
+        n_actions: int,
+        *,
+        init_scale: float = 0.0,
+        rng: np.random.Generator | None = None,
+    ) -> None:
+        self.n_features = _check_int(n_features, "n_features", 1)
+        self.n_actions = _check_int(n_actions, "n_actions", 2)
+        scale = _check_number(init_scale, "init_scale")
+        if scale < 0:
+            raise ValueError(f"init_scale must be >= 0, got {scale:g}")
+        W = np.zeros((self.n_features, self.n_actions))
+        if scale > 0:
+            if not isinstance(rng, np.random.Generator):
+                raise ValueError("rng must be a numpy Generator when init_scale > 0")
+            W = rng.normal(0.0, scale, W.shape)
+        self.params = {"W": W, "b": np.zeros(self.n_actions)}
+
+    def logits(self, x: Any) -> np.ndarray:
+        """``x @ W + b``: shape (n_actions,) for one state, (batch, n_actions) for
+        a batch."""
+        if type(x) is np.ndarray and x.shape == (self.n_features,):
+            return x @ self.params["W"] + self.params["b"]  # the acting fast path
+        X, single = _as_batch(x, self.n_features)
+        z = X @ self.params["W"] + self.params["b"]
+        return z[0] if single else z
+
+    def probs(self, x: Any) -> np.ndarray:
+        """``pi(. | x)``, the softmax of the logits."""
+        return softmax(self.logits(x))
+
+    def log_prob(self, x: Any, actions: Any) -> np.ndarray | float:
+        """``log pi(a | x)`` (a float for one state, an array for a batch)."""
+        X, single = _as_batch(x, self.n_features)
+        a = _as_actions(actions, X.shape[0], self.n_actions)
+        z = X @ self.params["W"] + self.params["b"]
+        z = z - z.max(axis=1, keepdims=True)
+        lp = z[np.arange(len(a)), a] - np.log(np.exp(z).sum(axis=1))
+        return float(lp[0]) if single else lp
+
+    def grad_log_prob(
+        self, x: Any, actions: Any, weights: Any = None
+    ) -> dict[str, np.ndarray]:
+        """Gradient of :math:`\\sum_n w_n \\log \\pi(a_n \\mid x_n)` (``w = 1`` by
+        default): ``dW = X^T [w (E - Pi)]``, ``db = sum_n w_n (e_{a_n} - pi_n)``,
+        with ``E`` the one-hot actions and ``Pi`` the probabilities."""
+        X, _ = _as_batch(x, self.n_features)
+        a = _as_actions(actions, X.shape[0], self.n_actions)
+        dz = _score_weights(
+            softmax(X @ self.params["W"] + self.params["b"]), a, weights
+        )
+        return {"W": X.T @ dz, "b": dz.sum(axis=0)}
+
+
+class MLPSoftmaxPolicy:
+    """Softmax policy whose logits are the output of an :class:`rlbook.nn.MLP`.
+
+    Parameters
+    ----------
+    n_features, n_actions : int
+    hidden : sequence of int
+        Hidden layer widths.
+    rng : numpy.random.Generator
+        Draws the initial weights.
+    activation : {"tanh", "relu"}
+    out_init_scale : float
+        Shrinks the output layer so the first policy is close to uniform.
+
+    Attributes
+    ----------
+    params : dict
+        The network's ``W1, b1, ...`` (see :class:`rlbook.nn.MLP`).
+
+    Examples
+    --------
+    >>> pi = MLPSoftmaxPolicy(4, 2, hidden=(8,), rng=np.random.default_rng(0))
+    >>> float(pi.probs(np.zeros(4)).sum())
+    1.0
+    """
+
+    def __init__(
+        self,
+        n_features: int,
+        n_actions: int,
+        *,
+        hidden: tuple[int, ...] = (32,),
+        rng: np.random.Generator,
+        activation: str = "tanh",
+        out_init_scale: float = 0.01,
+    ) -> None:
+        from rlbook.nn import MLP
+
+        self.n_features = _check_int(n_features, "n_features", 1)
+        self.n_actions = _check_int(n_actions, "n_actions", 2)
+        sizes = [self.n_features, *hidden, self.n_actions]
+        self.net = MLP(
+            sizes, rng=rng, activation=activation, out_init_scale=out_init_scale
+        )
+        self.params = self.net.params
+
+    def logits(self, x: Any) -> np.ndarray:
+        """The network's output: (n_actions,) for one state, (batch, n_actions)
+        for a batch."""
+        X, single = _as_batch(x, self.n_features)
+        z = self.net.predict(X)
+        return z[0] if single else z
+
+    def probs(self, x: Any) -> np.ndarray:
+        return softmax(self.logits(x))
+
+    def log_prob(self, x: Any, actions: Any) -> np.ndarray | float:
+        X, single = _as_batch(x, self.n_features)
+        a = _as_actions(actions, X.shape[0], self.n_actions)
+        z = self.net.predict(X)
+        z = z - z.max(axis=1, keepdims=True)
+        lp = z[np.arange(len(a)), a] - np.log(np.exp(z).sum(axis=1))
+        return float(lp[0]) if single else lp
+
+    def grad_log_prob(
+        self, x: Any, actions: Any, weights: Any = None
+    ) -> dict[str, np.ndarray]:
+        """Gradient of :math:`\\sum_n w_n \\log \\pi(a_n \\mid x_n)`: backpropagate
+        ``w (E - Pi)``, its gradient with respect to the logits."""
+        X, _ = _as_batch(x, self.n_features)
+        a = _as_actions(actions, X.shape[0], self.n_actions)
+        z, cache = self.net.forward(X)
+        _, grads = self.net.backward(_score_weights(softmax(z), a, weights), cache)
+        return grads
+
+
+class PolicyGradientAgent:
+    """An agent acting with a softmax policy.
+
+    ``choose_action(state)`` samples from :math:`\\pi(\\cdot \\mid s)` with the agent's
+    generator; ``greedy_action(state)`` returns the most probable action (ties to
+    the lowest index) and draws nothing, so evaluating never changes training.
+
+    Parameters
+    ----------
+    policy : LinearSoftmaxPolicy or MLPSoftmaxPolicy
+    seed : int or numpy.random.Generator
+        The sampling generator (or the seed of a new ``default_rng``).
+
+    Examples
+    --------
+    >>> agent = PolicyGradientAgent(LinearSoftmaxPolicy(4, 2), seed=0)
+    >>> agent.greedy_action([0.1, 0.0, 0.2, 0.0])     # W = 0: a tie, action 0
+    0
+    >>> agent.choose_action([0.0] * 4) in (0, 1)
+    True
+    """
+
+    def __init__(self, policy: Any, seed: Any = 0) -> None:
+        if not hasattr(policy, "probs") or not hasattr(policy, "grad_log_prob"):
+            raise ValueError(
+                f"policy must be a LinearSoftmaxPolicy or MLPSoftmaxPolicy, got "
+                f"{type(policy).__name__}"
+            )
+        self.policy = policy
+        if isinstance(seed, np.random.Generator):
+            self.rng = seed
+        else:
+            self.rng = np.random.default_rng(_check_int(seed, "seed", 0))
+
+    def action_probs(self, state: Any) -> np.ndarray:
+        """``pi(. | state)``, shape (n_actions,)."""
+        return self.policy.probs(state)
+
+    def choose_action(self, state: Any) -> int:
+        """An action drawn from ``pi(. | state)`` (inverse CDF of one uniform).
+
+        Written in plain Python over the few logits: for two actions this is
+        several times faster than the numpy softmax, and acting is most of a
+        training step's cost besides the environment's.
+        """
+        z = self.policy.logits(state).tolist()
+        top = max(z)
+        e = [math.exp(v - top) for v in z]
+        u = self.rng.random() * sum(e)
+        acc = 0.0
+        for a, v in enumerate(e):
+            acc += v
+            if u < acc:
+                return a
+        return len(e) - 1
+
+    def greedy_action(self, state: Any) -> int:
+        """The most probable action (the largest logit; ties to the lowest index)."""
+        z = self.policy.logits(state).tolist()
+        return z.index(max(z))
+
+
+# ------------------------------------------------------------------ a two-step MDP
+@dataclass(frozen=True)
+class TwoStepMDP:
+    """A two-step episodic problem whose policy gradient is known in closed form.
+
+    From the start state 0 the agent takes action ``a0`` (reward ``r0[a0]``) and
+    moves to state ``1 + a0``, takes action ``a1`` there (reward ``r1[a0, a1]``) and
+    the episode ends. The policy is tabular softmax: ``theta`` has shape
+    ``(1 + A, A)`` and ``pi(. | s) = softmax(theta[s])``.
+
+    The defaults are a delayed-reward trap: action 0 pays 1 at once, action 1 pays
+    nothing at once but leads to the state where 3 is available. At the uniform
+    policy the true gradient favours action 1 in the start state; the seed text's
+    same-step weighting :math:`\\gamma^t r_t \\nabla \\log \\pi(a_t|s_t)` favours
+    action 0 (chapter 6).
+
+    Parameters
+    ----------
+    r0 : array_like, shape (A,)
+        Mean reward of each first action.
+    r1 : array_like, shape (A, A)
+        ``r1[a0, a1]``: mean reward of the second action ``a1`` after ``a0``.
+    gamma : float in [0, 1]
+    reward_noise : float
+        Standard deviation of Gaussian noise added to every sampled reward.
+
+    Examples
+    --------
+    >>> mdp = TwoStepMDP()
+    >>> theta = np.zeros((3, 2))
+    >>> float(mdp.objective(theta))
+    1.375
+    >>> mdp.exact_gradient(theta)[0].tolist()
+    [-0.0625, 0.0625]
+    """
+
+    r0: Any = (1.0, 0.0)
+    r1: Any = ((0.0, 0.5), (3.0, 0.0))
+    gamma: float = 1.0
+    reward_noise: float = 0.0
+
+    def __post_init__(self) -> None:
+        r0 = _as_vector(self.r0, "r0")
+        r1 = np.asarray(self.r1, dtype=float)
+        if r0.size < 2:
+            raise ValueError(f"r0 needs one reward per action (>= 2), got {r0.size}")
+        if r1.shape != (r0.size, r0.size) or not np.all(np.isfinite(r1)):
+            raise ValueError(
+                f"r1 must be a finite ({r0.size}, {r0.size}) array (one row per "
+                f"first action), got shape {r1.shape}"
+            )
+        object.__setattr__(self, "r0", r0)
+        object.__setattr__(self, "r1", r1)
+        object.__setattr__(self, "gamma", _check_unit(self.gamma, "gamma"))
+        noise = _check_number(self.reward_noise, "reward_noise")
+        if noise < 0:
+            raise ValueError(f"reward_noise must be >= 0, got {noise:g}")
+        object.__setattr__(self, "reward_noise", noise)
+
+    @property
+    def n_actions(self) -> int:
+        return int(self.r0.size)
+
+    @property
+    def n_states(self) -> int:
+        return 1 + self.n_actions
+
+    def _theta(self, theta: Any) -> np.ndarray:
+        th = np.asarray(theta, dtype=float)
+        if th.shape != (self.n_states, self.n_actions):
+            raise ValueError(
+                f"theta must have shape (n_states, n_actions) = ({self.n_states}, "
+                f"{self.n_actions}), got {th.shape}"
+            )
+        return th
+
+    def policy(self, theta: Any) -> np.ndarray:
+        """``pi[s, a] = softmax(theta[s])[a]``, shape (n_states, n_actions)."""
+        return softmax(self._theta(theta))
+
+    def values(self, theta: Any) -> tuple[np.ndarray, np.ndarray]:
+        """``(V, Q0)``: state values ``V[s]`` under ``pi_theta`` (shape
+        (n_states,)) and the start state's action values ``Q0[a0] = r0[a0] +
+        gamma V[1 + a0]``."""
+        pi = self.policy(theta)
+        V1 = (pi[1:] * self.r1).sum(axis=1)
+        Q0 = self.r0 + self.gamma * V1
+        return np.concatenate([[pi[0] @ Q0], V1]), Q0
+
+    def objective(self, theta: Any) -> float:
+        """:math:`J(\\theta) = V^{\\pi_\\theta}(0)`, the expected discounted return."""
+        return float(self.values(theta)[0][0])
+
+    def exact_gradient(self, theta: Any) -> np.ndarray:
+        """:math:`\\nabla_\\theta J` in closed form, shape of ``theta``.
+
+        With softmax's :math:`\\partial \\pi(b|s) / \\partial \\theta_{s,a} =
+        \\pi(b|s)(1[a = b] - \\pi(a|s))`: the start row is ``pi0 * (Q0 - V[0])``, row
+        ``1 + a0`` is ``gamma * pi0[a0] * pi[1 + a0] * (r1[a0] - V[1 + a0])``.
+        """
+        pi = self.policy(theta)
+        V, Q0 = self.values(theta)
+        grad = np.empty_like(pi)
+        grad[0] = pi[0] * (Q0 - V[0])
+        grad[1:] = self.gamma * pi[0][:, None] * pi[1:] * (self.r1 - V[1:, None])
+        return grad
+
+    def sample(
+        self, theta: Any, n: int, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``n`` episodes: ``(states, actions, rewards)``, each of shape (n, 2)."""
+        n = _check_int(n, "n", 1)
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng must be a numpy Generator, got {rng!r}")
+        pi = self.policy(theta)
+        c = np.cumsum(pi, axis=1)
+        A = self.n_actions
+        a0 = np.minimum((rng.random(n)[:, None] >= c[0]).sum(axis=1), A - 1)
+        s1 = 1 + a0
+        a1 = np.minimum((rng.random(n)[:, None] >= c[s1]).sum(axis=1), A - 1)
+        rewards = np.stack([self.r0[a0], self.r1[a0, a1]], axis=1)
+        if self.reward_noise > 0:
+            rewards = rewards + self.reward_noise * rng.normal(size=rewards.shape)
+        states = np.stack([np.zeros(n, dtype=np.intp), s1], axis=1)
+        return states, np.stack([a0, a1], axis=1), rewards
+
+    def gradient_estimates(
+        self,
+        theta: Any,
+        n: int,
+        rng: np.random.Generator,
+        estimator: str = "reward_to_go",
+        baseline: str | None = None,
+    ) -> np.ndarray:
+        """One policy-gradient estimate per sampled episode, shape (n, *theta.shape).
+
+        Episode ``i`` gives :math:`\\sum_t \\gamma^t \\nabla \\log \\pi(a_t|s_t)\\,
+        (W_t - b_t)` with the weight ``W_t``
+
+        * ``"reward_to_go"``: :math:`G_t = \\sum_{k \\ge t} \\gamma^{k-t} r_k`
+          (REINFORCE),
+        * ``"full_return"``: :math:`G_0`, the whole episode's return, for every t,
+        * ``"seed"``: :math:`r_t`, the reward of step t only (the seed text's
+          formula; biased),
+
+        and the baseline ``b_t``: None (0), ``"value"`` (the exact
+        :math:`V^\\pi(s_t)`) or ``"mean"`` (the exact :math:`J(\\theta)`, one
+        constant). The first two estimators are unbiased with any of them.
+        """
+        if estimator not in ("reward_to_go", "full_return", "seed"):
+            raise ValueError(
+                f"estimator must be 'reward_to_go', 'full_return' or 'seed', got "
+                f"{estimator!r}"
+            )
+        if baseline not in (None, "value", "mean"):
+            raise ValueError(
+                f"baseline must be None, 'value' or 'mean', got {baseline!r}"
+            )
+        theta = self._theta(theta)
+        states, actions, rewards = self.sample(theta, n, rng)
+        pi = self.policy(theta)
+        g = self.gamma
+        if estimator == "reward_to_go":
+            W = np.stack([rewards[:, 0] + g * rewards[:, 1], rewards[:, 1]], axis=1)
+        elif estimator == "full_return":
+            G0 = rewards[:, 0] + g * rewards[:, 1]
+            W = np.stack([G0, G0], axis=1)
+        else:
+            W = rewards.copy()
+        if baseline == "value":
+            W = W - self.values(theta)[0][states]
+        elif baseline == "mean":
+            W = W - self.objective(theta)
+        out = np.zeros((n, *theta.shape))
+        rows = np.arange(n)
+        for t in range(2):
+            s, a = states[:, t], actions[:, t]
+            score = -pi[s]
+            score[rows, a] += 1.0
+            out[rows, s] += (g**t) * W[:, t, None] * score
+        return out
+
+
+# ------------------------------------------------------------------ training
+try:  # the shared result type of every training function
+    from rlbook.rollout import TrainingRun
+except ImportError:  # pragma: no cover - until rlbook.rollout provides it
+
+    @dataclass(frozen=True)
+    class TrainingRun:  # type: ignore[no-redef]
+        agent: Any
+        history: pd.DataFrame
+
+
+#: seeds of the greedy check episodes inside training (disjoint from the training
+#: episodes, which continue the generator seeded by ``env.reset(seed=seed)``)
+CHECK_SEED = 2_000_000_000
+
+_HISTORY_COLUMNS = (
+    "episode",
+    "step",
+    "return",
+    "length",
+    "terminated",
+    "truncated",
+    "check_return",
+    "time_s",
+)
+
+
+def _common_checks(cfg: Any) -> None:
+    _check_unit(cfg.gamma, "gamma")
+    _check_positive(cfg.lr, "lr")
+    if cfg.policy not in ("linear", "mlp"):
+        raise ValueError(f"policy must be 'linear' or 'mlp', got {cfg.policy!r}")
+    for name in ("hidden", "critic_hidden"):
+        h = getattr(cfg, name)
+        if not isinstance(h, tuple) or not all(
+            isinstance(n, int) and not isinstance(n, bool) and n >= 1 for n in h
+        ):
+            raise ValueError(f"{name} must be a tuple of positive ints, got {h!r}")
+    _check_positive(cfg.critic_lr, "critic_lr")
+    _check_int(cfg.max_episodes, "max_episodes", 1)
+    _check_int(cfg.max_steps, "max_steps", 1)
+    if cfg.solve_score is not None:
+        _check_number(cfg.solve_score, "solve_score")
+    _check_int(cfg.check_episodes, "check_episodes", 1)
+    _check_int(cfg.check_every, "check_every", 1)
+
+
+@dataclass(frozen=True)
+class ReinforceConfig:
+    """Settings of :func:`train_reinforce`; the defaults are the tuned ones
+    (``benchmarks/bench_pg.py``: CartPole-v1, seeds 0-4).
+
+    Attributes
+    ----------
+    gamma : float
+        Discount of the returns to go.
+    lr : float
+        Adam step size of the policy (gradient *ascent* on J).
+    policy : {"linear", "mlp"}
+        Logits linear in the observation, or an MLP with ``hidden`` layers (tanh).
+    hidden : tuple of int
+        Hidden widths of the MLP policy.
+    baseline : {"none", "mean", "value"}
+        Subtracted from the returns to go: nothing, a running mean of the returns
+        to go seen so far, or a learned value function ``V(s)`` (an MLP critic
+        with ``critic_hidden`` layers fitted to the returns by Adam at
+        ``critic_lr``; it also bootstraps the returns of a truncated episode).
+    normalize : bool
+        Standardise each episode's weights (subtract their mean, divide by their
+        standard deviation) before the update: a per-episode baseline and a step
+        size that does not grow with the returns.
+    mean_decay : float
+        Decay of the running-mean baseline, ``b <- d b + (1 - d) mean(G)``.
+    max_episodes, max_steps : int
+        Training budget (episodes; environment steps).
+    solve_score : float or None
+        Stop once each of ``check_episodes`` greedy check episodes returns at
+        least this (475 is CartPole-v1's "solved" mean); None: use the whole
+        budget. A check runs after a training episode whose return reaches
+        ``solve_score``, at most once every ``check_every`` episodes, and gives up
+        at its first failing episode. Its steps are evaluation, not training, and
+        are not counted in ``step``.
+    """
+
+    gamma: float = 0.99
+    lr: float = 0.01
+    policy: str = "linear"
+    hidden: tuple[int, ...] = (32,)
+    baseline: str = "none"
+    normalize: bool = True
+    mean_decay: float = 0.9
+    critic_hidden: tuple[int, ...] = (32,)
+    critic_lr: float = 0.01
+    max_episodes: int = 3000
+    max_steps: int = 500_000
+    solve_score: float | None = 475.0
+    check_episodes: int = 10
+    check_every: int = 10
+
+    def __post_init__(self) -> None:
+        _common_checks(self)
+        if self.baseline not in ("none", "mean", "value"):
+            raise ValueError(
+                f"baseline must be 'none', 'mean' or 'value', got {self.baseline!r}"
+            )
+        if not isinstance(self.normalize, (bool, np.bool_)):
+            raise ValueError(f"normalize must be True or False, got {self.normalize!r}")
+        _check_unit(self.mean_decay, "mean_decay")
+
+
+@dataclass(frozen=True)
+class ActorCriticConfig:
+    """Settings of :func:`train_actor_critic`; the defaults are the tuned ones.
+
+    Attributes
+    ----------
+    gamma, lr, policy, hidden, normalize, max_episodes, max_steps, solve_score,
+    check_episodes, check_every
+        As in :class:`ReinforceConfig`.
+    lam : float
+        GAE's λ: 0 weights each action by the one-step TD error, 1 by the Monte
+        Carlo advantage ``G_t - V(s_t)``.
+    n_steps : int or None
+        Update after every ``n_steps`` environment steps (and at the end of each
+        episode); None: once per episode. ``n_steps=1, lam=0`` is the classic
+        one-step actor-critic.
+    critic_hidden : tuple of int
+        Hidden widths of the critic ``V(s)``, an :class:`rlbook.nn.MLP` (tanh).
+    critic_lr : float
+        Its Adam step size; it takes one step on the mean squared error to the
+        targets ``A_t + V(s_t)`` per update.
+    """
+
+    gamma: float = 0.99
+    lam: float = 0.95
+    n_steps: int | None = None
+    lr: float = 0.01
+    policy: str = "linear"
+    hidden: tuple[int, ...] = (32,)
+    normalize: bool = True
+    critic_hidden: tuple[int, ...] = (32,)
+    critic_lr: float = 0.01
+    max_episodes: int = 3000
+    max_steps: int = 500_000
+    solve_score: float | None = 475.0
+    check_episodes: int = 10
+    check_every: int = 10
+
+    def __post_init__(self) -> None:
+        _common_checks(self)
+        _check_unit(self.lam, "lam")
+        if self.n_steps is not None:
+            _check_int(self.n_steps, "n_steps", 1)
+        if not isinstance(self.normalize, (bool, np.bool_)):
+            raise ValueError(f"normalize must be True or False, got {self.normalize!r}")
+
+
+def _config(cls: type, config: Any, overrides: dict[str, Any]) -> Any:
+    if config is None:
+        config = cls()
+    elif not isinstance(config, cls):
+        raise ValueError(
+            f"config must be a {cls.__name__}, got {type(config).__name__}"
+        )
+    names = {f.name for f in fields(cls)}
+    unknown = sorted(set(overrides) - names)
+    if unknown:
+        raise ValueError(
+            f"unknown {cls.__name__} field(s) {unknown}; known: {sorted(names)}"
+        )
+    return replace(config, **overrides)
+
+
+def _spaces(env: Any) -> tuple[int, int]:
+    obs_space, act_space = env.observation_space, env.action_space
+    shape = getattr(obs_space, "shape", None)
+    if shape is None or len(shape) != 1:
+        raise ValueError(
+            f"env.observation_space must be a 1-D Box of features, got {obs_space!r}"
+        )
+    n = getattr(act_space, "n", None)
+    if n is None or getattr(act_space, "start", 0) != 0:
+        raise ValueError(
+            f"env.action_space must be Discrete(n) starting at 0, got {act_space!r}"
+        )
+    return int(shape[0]), int(n)
+
+
+def _make_policy(cfg: Any, n_features: int, n_actions: int, rng) -> Any:
+    if cfg.policy == "linear":
+        return LinearSoftmaxPolicy(n_features, n_actions)
+    return MLPSoftmaxPolicy(n_features, n_actions, hidden=cfg.hidden, rng=rng)
+
+
+def _make_critic(cfg: Any, n_features: int, rng) -> Any:
+    from rlbook.nn import MLP, Adam
+
+    critic = MLP(
+        [n_features, *cfg.critic_hidden, 1],
+        rng=rng,
+        activation="tanh",
+        out_init_scale=0.1,
+    )
+    return critic, Adam(critic.params, lr=cfg.critic_lr)
+
+
+def _fit_critic(critic: Any, opt: Any, X: np.ndarray, targets: np.ndarray) -> float:
+    """One Adam step on the mean squared error ``mean((V(x) - target)^2)``."""
+    from rlbook.nn import mse_loss
+
+    pred, cache = critic.forward(X)
+    loss, dpred = mse_loss(pred[:, 0], targets)
+    _, grads = critic.backward(dpred[:, None], cache)
+    opt.step(grads)
+    return loss
+
+
+def _ascent_step(opt: Any, grads: dict[str, np.ndarray]) -> None:
+    """Gradient *ascent* with an optimiser that minimises: step on ``-grad``."""
+    opt.step({k: -g for k, g in grads.items()})
+
+
+def _standardize(w: np.ndarray) -> np.ndarray:
+    if w.size < 2:
+        return w
+    return (w - w.mean()) / (w.std() + 1e-8)
+
+
+def _solved_check(agent: Any, check_env: Any, cfg: Any) -> tuple[float, bool]:
+    """Greedy episodes from seeds ``CHECK_SEED, CHECK_SEED + 1, ...``, stopping at
+    the first whose return is below ``solve_score``: solved when all
+    ``check_episodes`` of them reach it. Returns the mean return of the episodes
+    played and whether the policy counts as solved."""
+    from rlbook.rollout import run_episode
+
+    returns = []
+    for i in range(cfg.check_episodes):
+        returns.append(run_episode(agent, check_env, CHECK_SEED + i).episode_return)
+        if returns[-1] < cfg.solve_score:
+            return float(np.mean(returns)), False
+    return float(np.mean(returns)), True
+
+
+def _history(rows: dict[str, list]) -> pd.DataFrame:
+    return pd.DataFrame(
+        {
+            "episode": np.arange(len(rows["return"]), dtype=np.int64),
+            "step": np.asarray(rows["step"], dtype=np.int64),
+            "return": np.asarray(rows["return"], dtype=float),
+            "length": np.asarray(rows["length"], dtype=np.int64),
+            "terminated": np.asarray(rows["terminated"], dtype=bool),
+            "truncated": np.asarray(rows["truncated"], dtype=bool),
+            "check_return": np.asarray(rows["check_return"], dtype=float),
+            "time_s": np.asarray(rows["time_s"], dtype=float),
+        }
+    )
+
+
+def train_reinforce(
+    env: Any, config: ReinforceConfig | None = None, *, seed: int = 0, **overrides: Any
+) -> TrainingRun:
+    """REINFORCE: after each episode, one gradient-ascent step on
+    :math:`\\sum_t \\nabla \\log \\pi(a_t \\mid s_t)\\,(G_t - b(s_t))`.
+
+    The loop, top to bottom::
+
+        play one episode with a ~ pi(.|s)             # states, actions, rewards
+        G = returns_to_go(rewards, gamma)               # G_t, the return from t on
+        weights = G - baseline                          # (and standardised)
+        theta += Adam step along sum_t weights_t * grad log pi(a_t|s_t)
+
+    The whole episode's update is one batched product (``X^T [w (E - Pi)]`` for the
+    linear policy), not a loop over its steps. The factor :math:`\\gamma^t` of the
+    exact gradient is dropped, as almost every implementation does: it would
+    make late steps count for nothing.
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        A 1-D Box observation space and a Discrete action space (CartPole-v1).
+    config : ReinforceConfig, optional
+        Default: ``ReinforceConfig()``, the tuned settings.
+    seed : int
+        Seeds the agent's generator, the initial weights and the first
+        ``env.reset(seed=seed)``; later episodes continue the env's generator.
+    **overrides
+        Fields of :class:`ReinforceConfig` to change, e.g. ``baseline="value"``.
+
+    Returns
+    -------
+    TrainingRun
+        ``agent`` (a :class:`PolicyGradientAgent`) and ``history``, one row per
+        episode: ``episode``, ``step`` (cumulative training env steps), ``return``,
+        ``length``, ``terminated``, ``truncated``, ``check_return`` (mean greedy
+        return of a solved-check after that episode, NaN if none ran) and
+        ``time_s`` (wall-clock seconds since the start).
+
+    Raises
+    ------
+    ValueError
+        A bad ``seed``, an unknown or invalid config field, or env spaces of the
+        wrong kind.
+
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> run = train_reinforce(gym.make("CartPole-v1"), seed=0, max_episodes=3)
+    >>> list(run.history.columns)  # doctest: +NORMALIZE_WHITESPACE
+    ['episode', 'step', 'return', 'length', 'terminated', 'truncated',
+     'check_return', 'time_s']
+    >>> run.history[["episode", "step", "length"]].values.tolist()
+    [[0, 14, 14], [1, 38, 24], [2, 64, 26]]
+    """
+    cfg = _config(ReinforceConfig, config, overrides)
+    seed = _check_int(seed, "seed", 0)
+    from rlbook.nn import Adam
+
+    n_features, n_actions = _spaces(env)
+    rng = np.random.default_rng(seed)
+    policy = _make_policy(cfg, n_features, n_actions, rng)
+    agent = PolicyGradientAgent(policy, seed=rng)
+    opt = Adam(policy.params, lr=cfg.lr)
+    if cfg.baseline == "value":
+        critic, critic_opt = _make_critic(cfg, n_features, rng)
+    mean_baseline = 0.0
+    check_env = copy.deepcopy(env) if cfg.solve_score is not None else None
+    rows: dict[str, list] = {k: [] for k in _HISTORY_COLUMNS}
+    steps, last_check, start = 0, -cfg.check_every, time.perf_counter()
+
+    obs, _ = env.reset(seed=seed)
+    for episode in range(cfg.max_episodes):
+        if episode > 0:
+            obs, _ = env.reset()
+        states, actions, rewards = [], [], []
+        terminated = truncated = False
+        while not (terminated or truncated):
+            a = agent.choose_action(obs)
+            states.append(obs)
+            actions.append(a)
+            obs, r, terminated, truncated, _ = env.step(a)
+            rewards.append(float(r))
+        X = np.asarray(states, dtype=float)
+        G = returns_to_go(rewards, cfg.gamma)
+        if cfg.baseline == "value":
+            V = critic.predict(X)[:, 0]
+            if truncated:  # the return goes on after a time limit: bootstrap it
+                v_last = critic.predict(np.asarray(obs, dtype=float)[None])[0, 0]
+                G = G + cfg.gamma ** np.arange(len(G), 0, -1) * v_last
+            weights = G - V
+            _fit_critic(critic, critic_opt, X, G)
+        elif cfg.baseline == "mean":
+            weights = G - mean_baseline
+            d = cfg.mean_decay
+            mean_baseline = d * mean_baseline + (1 - d) * G.mean()
+        else:
+            weights = G
+        if cfg.normalize:
+            weights = _standardize(weights)
+        _ascent_step(opt, policy.grad_log_prob(X, actions, weights))
+
+        steps += len(rewards)
+        ret = float(sum(rewards))
+        check, solved = math.nan, False
+        if (
+            check_env is not None
+            and ret >= cfg.solve_score
+            and episode - last_check >= cfg.check_every
+        ):
+            last_check = episode
+            check, solved = _solved_check(agent, check_env, cfg)
+        for k, v in zip(
+            _HISTORY_COLUMNS[1:],
+            (
+                steps,
+                ret,
+                len(rewards),
+                terminated,
+                truncated,
+                check,
+                time.perf_counter() - start,
+            ),
+            strict=True,
+        ):
+            rows[k].append(v)
+        if solved:
+            break
+        if steps >= cfg.max_steps:
+            break
+    rows["episode"] = list(range(len(rows["return"])))
+    return TrainingRun(agent, _history(rows))
+
+
+def train_actor_critic(
+    env: Any,
+    config: ActorCriticConfig | None = None,
+    *,
+    seed: int = 0,
+    **overrides: Any,
+) -> TrainingRun:
+    """Advantage actor-critic with GAE(λ): a softmax actor and an MLP critic.
+
+    The loop, top to bottom::
+
+        play up to n_steps steps (or to the episode's end) with a ~ pi(.|s)
+        V = critic(s_0 .. s_T)                          # one batched forward pass
+        V_next = V[1:], set to 0 after a terminating step     # truncation bootstraps
+        A = gae(rewards, V[:-1], V_next, terminated, gamma, lam)
+        critic: one Adam step on mean((V(s_t) - (A_t + V(s_t)))^2)
+        actor:  one Adam ascent step along sum_t A_t * grad log pi(a_t|s_t)
+
+    ``lam = 0`` weights each action by the TD error
+    :math:`\\delta_t = r_{t+1} + \\gamma V(s_{t+1}) - V(s_t)`; ``n_steps=1, lam=0``
+    updates after every step (one-step actor-critic).
+
+    Parameters, returns and errors are those of :func:`train_reinforce`, with an
+    :class:`ActorCriticConfig`.
+
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> run = train_actor_critic(gym.make("CartPole-v1"), seed=0, max_episodes=3)
+    >>> run.history["step"].tolist() == run.history["length"].cumsum().tolist()
+    True
+    """
+    cfg = _config(ActorCriticConfig, config, overrides)
+    seed = _check_int(seed, "seed", 0)
+    from rlbook.nn import Adam
+
+    n_features, n_actions = _spaces(env)
+    rng = np.random.default_rng(seed)
+    policy = _make_policy(cfg, n_features, n_actions, rng)
+    agent = PolicyGradientAgent(policy, seed=rng)
+    opt = Adam(policy.params, lr=cfg.lr)
+    critic, critic_opt = _make_critic(cfg, n_features, rng)
+    segment = math.inf if cfg.n_steps is None else cfg.n_steps
+    check_env = copy.deepcopy(env) if cfg.solve_score is not None else None
+    rows: dict[str, list] = {k: [] for k in _HISTORY_COLUMNS}
+    steps, last_check, start = 0, -cfg.check_every, time.perf_counter()
+
+    obs, _ = env.reset(seed=seed)
+    episode, ep_return, ep_length = 0, 0.0, 0
+    while episode < cfg.max_episodes:
+        states, actions, rewards = [], [], []
+        terminated = truncated = False
+        while not (terminated or truncated) and len(rewards) < segment:
+            a = agent.choose_action(obs)
+            states.append(obs)
+            actions.append(a)
+            obs, r, terminated, truncated, _ = env.step(a)
+            rewards.append(float(r))
+        X = np.asarray(states + [obs], dtype=float)
+        V = critic.predict(X)[:, 0]
+        V_next = V[1:].copy()
+        if terminated:  # nothing follows a terminal state; a cut segment bootstraps
+            V_next[-1] = 0.0
+        A = gae(rewards, V[:-1], V_next, terminated, cfg.gamma, cfg.lam)
+        _fit_critic(critic, critic_opt, X[:-1], A + V[:-1])
+        weights = _standardize(A) if cfg.normalize else A
+        _ascent_step(opt, policy.grad_log_prob(X[:-1], actions, weights))
+
+        steps += len(rewards)
+        ep_return += sum(rewards)
+        ep_length += len(rewards)
+        if not (terminated or truncated):
+            if steps >= cfg.max_steps:
+                break
+            continue
+        check, solved = math.nan, False
+        if (
+            check_env is not None
+            and ep_return >= cfg.solve_score
+            and episode - last_check >= cfg.check_every
+        ):
+            last_check = episode
+            check, solved = _solved_check(agent, check_env, cfg)
+        for k, v in zip(
+            _HISTORY_COLUMNS[1:],
+            (
+                steps,
+                ep_return,
+                ep_length,
+                terminated,
+                truncated,
+                check,
+                time.perf_counter() - start,
+            ),
+            strict=True,
+        ):
+            rows[k].append(v)
+        if solved:
+            break
+        if steps >= cfg.max_steps:
+            break
+        episode += 1
+        ep_return, ep_length = 0.0, 0
+        obs, _ = env.reset()
+    return TrainingRun(agent, _history(rows))

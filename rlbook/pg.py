@@ -639,14 +639,15 @@ class TwoStepMDP:
     ) -> np.ndarray:
         """One policy-gradient estimate per sampled episode, shape (n, *theta.shape).
 
-        Episode ``i`` gives :math:`\\sum_t \\gamma^t \\nabla \\log \\pi(a_t|s_t)\\,
-        (W_t - b_t)` with the weight ``W_t``
+        Episode ``i`` gives :math:`\\sum_t \\nabla \\log \\pi(a_t|s_t)\\,
+        (W_t - \\gamma^t b_t)` with the weight ``W_t``
 
-        * ``"reward_to_go"``: :math:`G_t = \\sum_{k \\ge t} \\gamma^{k-t} r_k`
+        * ``"reward_to_go"``: :math:`\\gamma^t G_t = \\sum_{k \\ge t} \\gamma^k r_k`
           (REINFORCE),
-        * ``"full_return"``: :math:`G_0`, the whole episode's return, for every t,
-        * ``"seed"``: :math:`r_t`, the reward of step t only (the seed text's
-          formula; biased),
+        * ``"full_return"``: :math:`G_0 = \\sum_k \\gamma^k r_k`, the whole
+          episode's return, for every t,
+        * ``"seed"``: :math:`\\gamma^t r_t`, the reward of step t only (the seed
+          text's formula; biased),
 
         and the baseline ``b_t``: None (0), ``"value"`` (the exact
         :math:`V^\\pi(s_t)`) or ``"mean"`` (the exact :math:`J(\\theta)`, one
@@ -665,24 +666,24 @@ class TwoStepMDP:
         states, actions, rewards = self.sample(theta, n, rng)
         pi = self.policy(theta)
         g = self.gamma
-        if estimator == "reward_to_go":
-            W = np.stack([rewards[:, 0] + g * rewards[:, 1], rewards[:, 1]], axis=1)
-        elif estimator == "full_return":
-            G0 = rewards[:, 0] + g * rewards[:, 1]
-            W = np.stack([G0, G0], axis=1)
-        else:
-            W = rewards.copy()
+        disc = rewards * np.array([1.0, g])  # gamma^t r_t: rewards seen from time 0
+        if estimator == "reward_to_go":  # gamma^t G_t = sum_{k >= t} gamma^k r_k
+            W = np.stack([disc[:, 0] + disc[:, 1], disc[:, 1]], axis=1)
+        elif estimator == "full_return":  # G_0 for every step
+            W = np.repeat(disc.sum(axis=1, keepdims=True), 2, axis=1)
+        else:  # the seed text's gamma^t r_t
+            W = disc
         if baseline == "value":
-            W = W - self.values(theta)[0][states]
+            W = W - np.array([1.0, g]) * self.values(theta)[0][states]
         elif baseline == "mean":
-            W = W - self.objective(theta)
+            W = W - np.array([1.0, g]) * self.objective(theta)
         out = np.zeros((n, *theta.shape))
         rows = np.arange(n)
         for t in range(2):
             s, a = states[:, t], actions[:, t]
             score = -pi[s]
             score[rows, a] += 1.0
-            out[rows, s] += (g**t) * W[:, t, None] * score
+            out[rows, s] += W[:, t, None] * score
         return out
 
 

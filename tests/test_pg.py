@@ -1,0 +1,327 @@
+"""Tests for rlbook.pg: gradients against finite differences, the two-step MDP's
+estimators against its closed-form gradient, GAE against hand computations, and the
+two learners on CartPole-v1."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from rlbook.pg import (
+    ActorCriticConfig,
+    LinearSoftmaxPolicy,
+    MLPSoftmaxPolicy,
+    PolicyGradientAgent,
+    ReinforceConfig,
+    TwoStepMDP,
+    gae,
+    returns_to_go,
+    softmax,
+    td_errors,
+    train_actor_critic,
+    train_reinforce,
+)
+
+
+def _fd_grad(f, params, eps=1e-6):
+    """Centred finite differences of a scalar f() over every entry of params."""
+    out = {}
+    for k, p in params.items():
+        g = np.zeros_like(p)
+        for i in np.ndindex(p.shape):
+            old = p[i]
+            p[i] = old + eps
+            up = f()
+            p[i] = old - eps
+            down = f()
+            p[i] = old
+            g[i] = (up - down) / (2 * eps)
+        out[k] = g
+    return out
+
+
+def _rel_err(a, b):
+    return np.max(np.abs(a - b) / np.maximum(1e-8, np.abs(a) + np.abs(b)))
+
+
+# ------------------------------------------------------------------ the math
+def test_softmax_sums_to_one_and_is_stable():
+    p = softmax(np.array([[1000.0, 1001.0, 999.0], [-5.0, 0.0, 5.0]]))
+    np.testing.assert_allclose(p.sum(axis=1), 1.0)
+    assert np.all(np.isfinite(p))
+    np.testing.assert_allclose(softmax([0.0, 0.0]), [0.5, 0.5])
+
+
+@pytest.mark.parametrize("gamma", [0.0, 0.5, 0.99, 1.0])
+def test_returns_to_go_match_direct_sums(gamma):
+    r = np.random.default_rng(0).normal(size=12)
+    want = [np.sum(r[t:] * gamma ** np.arange(r.size - t)) for t in range(r.size)]
+    np.testing.assert_allclose(returns_to_go(r, gamma), want)
+
+
+def test_td_errors_by_hand():
+    # delta_0 = 1 + 0.9 * 2 - 1 = 1.8; delta_1 = 0 + 0.9 * 0 (terminal) - 2 = -2
+    got = td_errors([1.0, 0.0], [1.0, 2.0], [2.0, 5.0], [False, True], 0.9)
+    np.testing.assert_allclose(got, [1.8, -2.0])
+
+
+def test_gae_by_hand():
+    r, V, V_next = [1.0, 2.0, 3.0], [0.5, 1.0, 1.5], [1.0, 1.5, 4.0]
+    gamma, lam = 0.9, 0.5
+    d = [1 + 0.9 * 1.0 - 0.5, 2 + 0.9 * 1.5 - 1.0, 3 + 0.9 * 4.0 - 1.5]  # truncated
+    A2 = d[2]
+    A1 = d[1] + gamma * lam * A2
+    A0 = d[0] + gamma * lam * A1
+    np.testing.assert_allclose(gae(r, V, V_next, False, gamma, lam), [A0, A1, A2])
+    # terminated: the last step does not bootstrap from V_next[-1]
+    d2 = 3 - 1.5
+    A1t = d[1] + gamma * lam * d2
+    np.testing.assert_allclose(
+        gae(r, V, V_next, True, gamma, lam), [d[0] + gamma * lam * A1t, A1t, d2]
+    )
+
+
+def test_gae_lambda_zero_is_the_td_error():
+    rng = np.random.default_rng(1)
+    r, V, Vn = rng.normal(size=(3, 9))
+    done = np.zeros(9, dtype=bool)
+    done[-1] = True
+    np.testing.assert_allclose(
+        gae(r, V, Vn, done, 0.95, 0.0), td_errors(r, V, Vn, done, 0.95)
+    )
+
+
+def test_gae_lambda_one_is_the_monte_carlo_advantage():
+    rng = np.random.default_rng(2)
+    r, V, _ = rng.normal(size=(3, 10))
+    V_next = np.append(V[1:], 123.0)  # ignored: the episode terminated
+    got = gae(r, V, V_next, True, 0.9, 1.0)
+    np.testing.assert_allclose(got, returns_to_go(r, 0.9) - V)
+    # truncated: the value of the last state reached is added, discounted
+    trunc = gae(r, V, V_next, False, 0.9, 1.0)
+    boot = 0.9 ** np.arange(10, 0, -1) * 123.0
+    np.testing.assert_allclose(trunc, returns_to_go(r, 0.9) + boot - V)
+
+
+def test_gae_terminal_mask_resets_between_episodes():
+    # two one-step episodes in one batch: the second's advantage must not leak back
+    got = gae([1.0, 5.0], [0.0, 0.0], [0.0, 0.0], np.array([True, True]), 0.9, 1.0)
+    np.testing.assert_allclose(got, [1.0, 5.0])
+
+
+# ------------------------------------------------------------------ policies
+@pytest.mark.parametrize("n_actions", [2, 3, 5])
+def test_linear_grad_log_prob_matches_finite_differences(n_actions):
+    rng = np.random.default_rng(3)
+    pi = LinearSoftmaxPolicy(4, n_actions, init_scale=0.7, rng=rng)
+    pi.params["b"][:] = rng.normal(size=n_actions)
+    X = rng.normal(size=(6, 4))
+    a = rng.integers(n_actions, size=6)
+    w = rng.normal(size=6)
+    grads = pi.grad_log_prob(X, a, w)
+    fd = _fd_grad(lambda: float(np.sum(w * pi.log_prob(X, a))), pi.params)
+    for k in ("W", "b"):
+        assert grads[k].shape == pi.params[k].shape
+        assert _rel_err(grads[k], fd[k]) < 1e-6
+
+
+def test_linear_single_state_gradient_is_outer_product():
+    pi = LinearSoftmaxPolicy(3, 2, init_scale=1.0, rng=np.random.default_rng(4))
+    x = np.array([0.5, -1.0, 2.0])
+    p = pi.probs(x)
+    g = pi.grad_log_prob(x, 1)
+    np.testing.assert_allclose(g["W"], np.outer(x, np.array([0.0, 1.0]) - p))
+    np.testing.assert_allclose(g["b"], np.array([0.0, 1.0]) - p)
+
+
+@pytest.mark.parametrize("activation", ["tanh", "relu"])
+def test_mlp_grad_log_prob_matches_finite_differences(activation):
+    rng = np.random.default_rng(5)
+    pi = MLPSoftmaxPolicy(
+        3, 3, hidden=(5,), rng=rng, activation=activation, out_init_scale=1.0
+    )
+    X = rng.normal(size=(4, 3))
+    a = np.array([0, 2, 1, 2])
+    w = rng.normal(size=4)
+    grads = pi.grad_log_prob(X, a, w)
+    fd = _fd_grad(lambda: float(np.sum(w * pi.log_prob(X, a))), pi.params)
+    for k in pi.params:
+        assert _rel_err(grads[k], fd[k]) < 1e-6
+
+
+def test_log_prob_is_log_of_probs():
+    pi = LinearSoftmaxPolicy(2, 3, init_scale=2.0, rng=np.random.default_rng(6))
+    X = np.array([[1.0, 2.0], [-3.0, 0.5]])
+    np.testing.assert_allclose(
+        pi.log_prob(X, [2, 0]), np.log(pi.probs(X)[[0, 1], [2, 0]])
+    )
+
+
+def test_agent_samples_with_the_policy_probabilities():
+    pi = LinearSoftmaxPolicy(1, 3)
+    pi.params["b"][:] = np.log([0.2, 0.3, 0.5])
+    agent = PolicyGradientAgent(pi, seed=0)
+    n = 20_000
+    counts = np.bincount(
+        [agent.choose_action(np.zeros(1)) for _ in range(n)], minlength=3
+    )
+    se = np.sqrt(np.array([0.2, 0.3, 0.5]) * (1 - np.array([0.2, 0.3, 0.5])) / n)
+    assert np.all(np.abs(counts / n - [0.2, 0.3, 0.5]) < 4 * se)
+    assert agent.greedy_action(np.zeros(1)) == 2
+
+
+# ------------------------------------------------------------------ two-step MDP
+def test_two_step_exact_gradient_matches_finite_differences():
+    mdp = TwoStepMDP(gamma=0.8)
+    theta = np.random.default_rng(7).normal(size=(3, 2))
+    fd = _fd_grad(lambda: mdp.objective(theta), {"theta": theta})["theta"]
+    assert _rel_err(mdp.exact_gradient(theta), fd) < 1e-6
+
+
+@pytest.mark.parametrize("estimator", ["reward_to_go", "full_return"])
+@pytest.mark.parametrize("baseline", [None, "mean", "value"])
+def test_two_step_estimator_is_unbiased(estimator, baseline):
+    mdp = TwoStepMDP(gamma=0.9, reward_noise=0.5)
+    theta = np.array([[0.3, -0.2], [0.0, 0.5], [-0.4, 0.1]])
+    g = mdp.gradient_estimates(
+        theta, 40_000, np.random.default_rng(8), estimator, baseline
+    )
+    se = g.std(axis=0) / np.sqrt(len(g))
+    assert np.all(np.abs(g.mean(axis=0) - mdp.exact_gradient(theta)) < 4 * se + 1e-12)
+
+
+def test_seed_formula_is_biased_in_the_start_state():
+    mdp = TwoStepMDP()
+    theta = np.zeros((3, 2))
+    g = mdp.gradient_estimates(theta, 40_000, np.random.default_rng(9), "seed")
+    se = g.std(axis=0) / np.sqrt(len(g))
+    exact = mdp.exact_gradient(theta)
+    assert np.all(np.abs(g.mean(axis=0)[0] - exact[0]) > 20 * se[0])
+    assert np.sign(g.mean(axis=0)[0, 1]) == -np.sign(exact[0, 1])  # wrong direction
+
+
+def test_baseline_and_returns_to_go_reduce_variance():
+    mdp = TwoStepMDP()
+    theta = np.zeros((3, 2))
+
+    def var(est, base):
+        g = mdp.gradient_estimates(theta, 40_000, np.random.default_rng(10), est, base)
+        return g.var(axis=0).sum()
+
+    assert var("reward_to_go", None) < var("full_return", None)
+    assert var("reward_to_go", "value") < 0.5 * var("reward_to_go", None)
+
+
+# ------------------------------------------------------------------ learners
+def _drop_time(h):
+    return h.drop(columns=["time_s"])
+
+
+@pytest.mark.parametrize("train", [train_reinforce, train_actor_critic])
+def test_same_seed_same_run(train):
+    runs = [train(gym.make("CartPole-v1"), seed=3, max_episodes=15) for _ in range(2)]
+    assert _drop_time(runs[0].history).equals(_drop_time(runs[1].history))
+    for k, p in runs[0].agent.policy.params.items():
+        np.testing.assert_array_equal(p, runs[1].agent.policy.params[k])
+    other = train(gym.make("CartPole-v1"), seed=4, max_episodes=15)
+    assert not _drop_time(other.history).equals(_drop_time(runs[0].history))
+
+
+def test_history_columns_and_steps():
+    h = train_reinforce(gym.make("CartPole-v1"), seed=0, max_episodes=5).history
+    assert list(h.columns[:5]) == ["episode", "step", "return", "length", "terminated"]
+    assert h["step"].tolist() == h["length"].cumsum().tolist()
+    assert h["episode"].tolist() == list(range(5))
+
+
+@pytest.mark.parametrize(
+    ("train", "kw"),
+    [
+        (train_reinforce, {}),
+        (train_reinforce, {"baseline": "value"}),
+        (train_reinforce, {"baseline": "mean", "normalize": False, "lr": 0.005}),
+        (train_reinforce, {"policy": "mlp", "lr": 0.005, "max_episodes": 100}),
+        (train_actor_critic, {}),
+        (train_actor_critic, {"n_steps": 32, "lam": 0.9}),
+    ],
+)
+def test_short_runs_improve(train, kw):
+    kw = {"max_episodes": 200, "solve_score": None, **kw}
+    run = train(gym.make("CartPole-v1"), seed=0, **kw)
+    r = run.history["return"].to_numpy()
+    assert r[-30:].mean() > 1.5 * r[:30].mean(), (r[:30].mean(), r[-30:].mean())
+
+
+def test_one_step_actor_critic_learns():
+    run = train_actor_critic(
+        gym.make("CartPole-v1"),
+        seed=0,
+        n_steps=1,
+        lam=0.0,
+        lr=0.002,
+        normalize=False,
+        max_episodes=60,
+        solve_score=None,
+    )
+    r = run.history["return"].to_numpy()
+    assert r[-30:].mean() > 1.5 * r[:30].mean()
+
+
+def test_training_stops_when_solved():
+    run = train_reinforce(gym.make("CartPole-v1"), seed=4)
+    h = run.history
+    assert h["check_return"].iloc[-1] >= 475
+    assert h["check_return"].notna().sum() >= 1
+
+
+# ------------------------------------------------------------------ errors
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (lambda: returns_to_go([1.0], 1.5), "gamma must be in"),
+        (lambda: returns_to_go([[1.0]], 0.9), "rewards must be one-dimensional"),
+        (lambda: gae([1.0, 2.0], [0.0], [0.0, 0.0], True, 0.9, 0.5), "values has 1"),
+        (lambda: gae([1.0], [0.0], [0.0], True, 0.9, 2.0), "lam must be in"),
+        (lambda: gae([1.0], [0.0], [0.0], [1, 0], 0.9, 0.5), "terminated must be"),
+        (lambda: td_errors([1.0], [0.0], [0.0], "yes", 0.9), "terminated must be"),
+        (lambda: LinearSoftmaxPolicy(3, 1), "n_actions must be >= 2"),
+        (lambda: LinearSoftmaxPolicy(3, 2).probs(np.zeros(4)), r"shape \(3,\)"),
+        (lambda: LinearSoftmaxPolicy(3, 2).grad_log_prob(np.zeros(3), 2), "action 2"),
+        (
+            lambda: LinearSoftmaxPolicy(3, 2).grad_log_prob(np.zeros((2, 3)), [0]),
+            "actions must be 2",
+        ),
+        (
+            lambda: LinearSoftmaxPolicy(3, 2).grad_log_prob(np.zeros(3), 0, [1, 2]),
+            "weights must be 1",
+        ),
+        (lambda: PolicyGradientAgent("pi"), "policy must be"),
+        (lambda: TwoStepMDP(r1=[[1.0, 2.0]]), "r1 must be"),
+        (lambda: TwoStepMDP().objective(np.zeros((2, 3))), "theta must have shape"),
+        (
+            lambda: TwoStepMDP().gradient_estimates(
+                np.zeros((3, 2)), 5, np.random.default_rng(0), "sum"
+            ),
+            "estimator must be",
+        ),
+        (lambda: ReinforceConfig(baseline="median"), "baseline must be"),
+        (lambda: ReinforceConfig(gamma=-0.1), "gamma must be in"),
+        (lambda: ActorCriticConfig(n_steps=0), "n_steps must be >= 1"),
+        (lambda: ActorCriticConfig(hidden=[32]), "hidden must be a tuple"),
+        (
+            lambda: train_reinforce(gym.make("CartPole-v1"), learning_rate=0.1),
+            "unknown ReinforceConfig field",
+        ),
+        (lambda: train_reinforce(gym.make("CartPole-v1"), seed=-1), "seed must be"),
+        (
+            lambda: train_actor_critic(gym.make("CartPole-v1"), ReinforceConfig()),
+            "config must be a ActorCriticConfig",
+        ),
+        (
+            lambda: train_reinforce(gym.make("FrozenLake-v1")),
+            "observation_space must be a 1-D Box",
+        ),
+    ],
+)
+def test_errors_name_the_offender(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()

@@ -1184,3 +1184,60 @@ def train_actor_critic(
         ep_return, ep_length = 0.0, 0
         obs, _ = env.reset()
     return TrainingRun(agent, _history(rows))
+
+
+# ------------------------------------------------------------------ experiments
+#: seeds of the final greedy evaluation (unseen in training and in its checks)
+EVAL_SEED = 1_000_000_000
+
+#: named settings run by ``python -m rlbook.experiments pg`` and the benchmark
+VARIANTS: dict[str, tuple[Any, dict[str, Any]]] = {
+    "reinforce": (train_reinforce, {}),
+    "reinforce_mean": (train_reinforce, {"baseline": "mean"}),
+    "reinforce_value": (train_reinforce, {"baseline": "value"}),
+    "actor_critic": (train_actor_critic, {}),
+}
+
+
+def run_variant(
+    variant: str,
+    seed: int,
+    *,
+    env_id: str = "CartPole-v1",
+    eval_episodes: int = 20,
+    solve_score: float = 475.0,
+) -> tuple[dict[str, Any], pd.DataFrame]:
+    """Train one :data:`VARIANTS` entry on ``env_id`` and evaluate it greedily.
+
+    Returns the summary row (``variant, seed, env_steps, episodes, wall_s,
+    eval_return, solved``; the evaluation is ``eval_episodes`` episodes from seeds
+    ``EVAL_SEED + i``, never seen in training) and the training history with
+    ``variant`` and ``seed`` columns in front.
+    """
+    import gymnasium as gym
+
+    from rlbook.rollout import evaluate
+
+    if variant not in VARIANTS:
+        raise ValueError(f"variant must be one of {sorted(VARIANTS)}, got {variant!r}")
+    train, kw = VARIANTS[variant]
+    start = time.perf_counter()
+    run = train(gym.make(env_id), seed=seed, **kw)
+    wall = time.perf_counter() - start
+    score = evaluate(
+        run.agent, gym.make(env_id), episodes=eval_episodes, seed=EVAL_SEED
+    )
+    h = run.history
+    row = {
+        "variant": variant,
+        "seed": seed,
+        "env_steps": int(h["step"].iloc[-1]),
+        "episodes": len(h),
+        "wall_s": round(wall, 3),
+        "eval_return": round(score, 2),
+        "solved": bool(score >= solve_score),
+    }
+    curve = h.copy()
+    curve.insert(0, "seed", seed)
+    curve.insert(0, "variant", variant)
+    return row, curve

@@ -4,4 +4,5 @@ so notebooks call ``rlbook.checks.check_...``."""
 
 from rlbook.checks.basics import *  # noqa: F403
 from rlbook.checks.cs229 import *  # noqa: F403
+from rlbook.checks.pg import *  # noqa: F403
 from rlbook.checks.tabular import *  # noqa: F403

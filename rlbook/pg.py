@@ -783,7 +783,7 @@ class ReinforceConfig:
     max_episodes: int = 3000
     max_steps: int = 500_000
     solve_score: float | None = 475.0
-    check_episodes: int = 10
+    check_episodes: int = 20
     check_every: int = 10
 
     def __post_init__(self) -> None:
@@ -832,7 +832,7 @@ class ActorCriticConfig:
     max_episodes: int = 3000
     max_steps: int = 500_000
     solve_score: float | None = 475.0
-    check_episodes: int = 10
+    check_episodes: int = 20
     check_every: int = 10
 
     def __post_init__(self) -> None:
@@ -1193,7 +1193,6 @@ EVAL_SEED = 1_000_000_000
 #: named settings run by ``python -m rlbook.experiments pg`` and the benchmark
 VARIANTS: dict[str, tuple[Any, dict[str, Any]]] = {
     "reinforce": (train_reinforce, {}),
-    "reinforce_mean": (train_reinforce, {"baseline": "mean"}),
     "reinforce_value": (train_reinforce, {"baseline": "value"}),
     "actor_critic": (train_actor_critic, {}),
 }

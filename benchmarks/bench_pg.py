@@ -35,19 +35,15 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from rlbook.experiments import parse_seeds  # noqa: E402
+from rlbook.experiments.pg import run_variant  # noqa: E402
 from rlbook.pg import (  # noqa: E402
     LinearSoftmaxPolicy,
     PolicyGradientAgent,
     returns_to_go,
-    run_variant,
 )
+from rlbook.timing import REFERENCE_MS, calibration_ms  # noqa: E402
 
 BARS = {"reinforce": (5, 30.0), "actor_critic": (4, 60.0)}
-
-
-def calibration_ms() -> float:
-    """Best of 5 of ``sum(range(1000000))`` in milliseconds."""
-    return 1000 * min(timeit.repeat("sum(range(1000000))", number=1, repeat=5))
 
 
 def per_step_costs(n: int = 20_000) -> dict[str, float]:
@@ -136,7 +132,7 @@ def main() -> int:
     args = ap.parse_args()
     seeds = parse_seeds(args.seeds)
     cal = calibration_ms()
-    print(f"calibration: sum(range(1000000)) = {cal:.1f} ms (reference machine ~25 ms)")
+    print(f"calibration: sum(range(1000000)) = {cal:.1f} ms (reference ~25 ms)")
     results = {}
     for variant in args.variants.split(","):
         rows = []
@@ -158,7 +154,7 @@ def main() -> int:
         )
         if variant in BARS:
             need, limit = BARS[variant]
-            scaled = med * 25.0 / cal
+            scaled = med * REFERENCE_MS / cal
             line += (
                 f"; bar {need}/5 and <= {limit:.0f} s on the reference machine "
                 f"(this median scaled by 25/{cal:.0f} ms: {scaled:.2f} s)"

@@ -47,6 +47,18 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from rlbook._validate import (
+    check_bool,
+    check_choice,
+    check_int,
+    check_number,
+    check_rng,
+    check_seed,
+    check_unit,
+)
+from rlbook.nn import MLP, Adam, mse_loss
+from rlbook.rollout import TrainingRun, make_history, run_episode
+
 __all__ = [
     "ActorCriticConfig",
     "LinearSoftmaxPolicy",
@@ -63,37 +75,6 @@ __all__ = [
 
 
 # ------------------------------------------------------------------ validation
-def _check_number(value: Any, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-        raise ValueError(f"{name} must be a number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {v!r}")
-    return v
-
-
-def _check_positive(value: Any, name: str) -> float:
-    v = _check_number(value, name)
-    if v <= 0:
-        raise ValueError(f"{name} must be > 0, got {v:g}")
-    return v
-
-
-def _check_unit(value: Any, name: str) -> float:
-    v = _check_number(value, name)
-    if not 0.0 <= v <= 1.0:
-        raise ValueError(f"{name} must be in [0, 1], got {v:g}")
-    return v
-
-
-def _check_int(value: Any, name: str, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"{name} must be an integer, got {value!r}")
-    if value < low:
-        raise ValueError(f"{name} must be >= {low}, got {value}")
-    return int(value)
-
-
 def _as_vector(value: Any, name: str, length: int | None = None) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.ndim != 1:
@@ -139,7 +120,7 @@ def returns_to_go(rewards: Any, gamma: float) -> np.ndarray:
     [1.75, 1.5, 1.0]
     """
     r = _as_vector(rewards, "rewards")
-    g = _check_unit(gamma, "gamma")
+    g = check_unit(gamma, "gamma")
     G = np.empty_like(r)
     running = 0.0
     for t in range(r.size - 1, -1, -1):
@@ -165,7 +146,7 @@ def _step_arrays(rewards, values, next_values, terminated, gamma):
             f"terminated must be one bool per step (shape ({T},)), got "
             f"{done.dtype} of shape {done.shape}"
         )
-    return r, v, v_next, done, _check_unit(gamma, "gamma")
+    return r, v, v_next, done, check_unit(gamma, "gamma")
 
 
 def td_errors(
@@ -220,7 +201,7 @@ def gae(
     >>> gae(r, v, v, True, 0.5, 1.0).tolist()       # = returns to go
     [1.75, 1.5, 1.0]
     """
-    lam = _check_unit(lam, "lam")
+    lam = check_unit(lam, "lam")
     r, v, v_next, done, g = _step_arrays(
         rewards, values, next_values, terminated, gamma
     )
@@ -317,16 +298,12 @@ class LinearSoftmaxPolicy:
         init_scale: float = 0.0,
         rng: np.random.Generator | None = None,
     ) -> None:
-        self.n_features = _check_int(n_features, "n_features", 1)
-        self.n_actions = _check_int(n_actions, "n_actions", 2)
-        scale = _check_number(init_scale, "init_scale")
-        if scale < 0:
-            raise ValueError(f"init_scale must be >= 0, got {scale:g}")
+        self.n_features = check_int(n_features, "n_features", low=1)
+        self.n_actions = check_int(n_actions, "n_actions", low=2)
+        scale = check_number(init_scale, "init_scale", low=0.0)
         W = np.zeros((self.n_features, self.n_actions))
         if scale > 0:
-            if not isinstance(rng, np.random.Generator):
-                raise ValueError("rng must be a numpy Generator when init_scale > 0")
-            W = rng.normal(0.0, scale, W.shape)
+            W = check_rng(rng).normal(0.0, scale, W.shape)
         self.params = {"W": W, "b": np.zeros(self.n_actions)}
 
     def logits(self, x: Any) -> np.ndarray:
@@ -401,10 +378,8 @@ class MLPSoftmaxPolicy:
         activation: str = "tanh",
         out_init_scale: float = 0.01,
     ) -> None:
-        from rlbook.nn import MLP
-
-        self.n_features = _check_int(n_features, "n_features", 1)
-        self.n_actions = _check_int(n_actions, "n_actions", 2)
+        self.n_features = check_int(n_features, "n_features", low=1)
+        self.n_actions = check_int(n_actions, "n_actions", low=2)
         sizes = [self.n_features, *hidden, self.n_actions]
         self.net = MLP(
             sizes, rng=rng, activation=activation, out_init_scale=out_init_scale
@@ -473,7 +448,7 @@ class PolicyGradientAgent:
         if isinstance(seed, np.random.Generator):
             self.rng = seed
         else:
-            self.rng = np.random.default_rng(_check_int(seed, "seed", 0))
+            self.rng = np.random.default_rng(check_seed(seed))
 
     def action_probs(self, state: Any) -> np.ndarray:
         """``pi(. | state)``, shape (n_actions,)."""
@@ -556,10 +531,8 @@ class TwoStepMDP:
             )
         object.__setattr__(self, "r0", r0)
         object.__setattr__(self, "r1", r1)
-        object.__setattr__(self, "gamma", _check_unit(self.gamma, "gamma"))
-        noise = _check_number(self.reward_noise, "reward_noise")
-        if noise < 0:
-            raise ValueError(f"reward_noise must be >= 0, got {noise:g}")
+        object.__setattr__(self, "gamma", check_unit(self.gamma, "gamma"))
+        noise = check_number(self.reward_noise, "reward_noise", low=0.0)
         object.__setattr__(self, "reward_noise", noise)
 
     @property
@@ -614,9 +587,8 @@ class TwoStepMDP:
         self, theta: Any, n: int, rng: np.random.Generator
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``n`` episodes: ``(states, actions, rewards)``, each of shape (n, 2)."""
-        n = _check_int(n, "n", 1)
-        if not isinstance(rng, np.random.Generator):
-            raise ValueError(f"rng must be a numpy Generator, got {rng!r}")
+        n = check_int(n, "n", low=1)
+        rng = check_rng(rng)
         pi = self.policy(theta)
         c = np.cumsum(pi, axis=1)
         A = self.n_actions
@@ -653,15 +625,8 @@ class TwoStepMDP:
         :math:`V^\\pi(s_t)`) or ``"mean"`` (the exact :math:`J(\\theta)`, one
         constant). The first two estimators are unbiased with any of them.
         """
-        if estimator not in ("reward_to_go", "full_return", "seed"):
-            raise ValueError(
-                f"estimator must be 'reward_to_go', 'full_return' or 'seed', got "
-                f"{estimator!r}"
-            )
-        if baseline not in (None, "value", "mean"):
-            raise ValueError(
-                f"baseline must be None, 'value' or 'mean', got {baseline!r}"
-            )
+        check_choice(estimator, "estimator", ("reward_to_go", "full_return", "seed"))
+        check_choice(baseline, "baseline", (None, "value", "mean"))
         theta = self._theta(theta)
         states, actions, rewards = self.sample(theta, n, rng)
         pi = self.policy(theta)
@@ -688,50 +653,61 @@ class TwoStepMDP:
 
 
 # ------------------------------------------------------------------ training
-try:  # the shared result type of every training function
-    from rlbook.rollout import TrainingRun
-except ImportError:  # pragma: no cover - until rlbook.rollout provides it
-
-    @dataclass(frozen=True)
-    class TrainingRun:  # type: ignore[no-redef]
-        agent: Any
-        history: pd.DataFrame
-
-
 #: seeds of the greedy check episodes inside training (disjoint from the training
 #: episodes, which continue the generator seeded by ``env.reset(seed=seed)``)
 CHECK_SEED = 2_000_000_000
 
-_HISTORY_COLUMNS = (
-    "episode",
-    "step",
-    "return",
-    "length",
-    "terminated",
-    "truncated",
-    "check_return",
-    "time_s",
-)
+
+class _EpisodeLog:
+    """The per-episode record of a training run, turned into the shared history
+    (:func:`rlbook.rollout.make_history`) with this chapter's extra columns."""
+
+    def __init__(self) -> None:
+        self.start = time.perf_counter()
+        self.returns: list[float] = []
+        self.lengths: list[int] = []
+        self.terminated: list[bool] = []
+        self.truncated: list[bool] = []
+        self.check_return: list[float] = []
+        self.time_s: list[float] = []
+
+    def add(self, ret, length, terminated, truncated, check) -> None:
+        self.returns.append(float(ret))
+        self.lengths.append(int(length))
+        self.terminated.append(bool(terminated))
+        self.truncated.append(bool(truncated))
+        self.check_return.append(float(check))
+        self.time_s.append(time.perf_counter() - self.start)
+
+    def history(self) -> pd.DataFrame:
+        return make_history(
+            self.returns,
+            self.lengths,
+            self.terminated,
+            truncated=self.truncated,
+            check_return=self.check_return,
+            time_s=self.time_s,
+        )
 
 
 def _common_checks(cfg: Any) -> None:
-    _check_unit(cfg.gamma, "gamma")
-    _check_positive(cfg.lr, "lr")
-    if cfg.policy not in ("linear", "mlp"):
-        raise ValueError(f"policy must be 'linear' or 'mlp', got {cfg.policy!r}")
+    check_unit(cfg.gamma, "gamma")
+    check_number(cfg.lr, "lr", low=0.0, open_low=True)
+    check_choice(cfg.policy, "policy", ("linear", "mlp"))
+    check_bool(cfg.normalize, "normalize")
     for name in ("hidden", "critic_hidden"):
         h = getattr(cfg, name)
         if not isinstance(h, tuple) or not all(
             isinstance(n, int) and not isinstance(n, bool) and n >= 1 for n in h
         ):
             raise ValueError(f"{name} must be a tuple of positive ints, got {h!r}")
-    _check_positive(cfg.critic_lr, "critic_lr")
-    _check_int(cfg.max_episodes, "max_episodes", 1)
-    _check_int(cfg.max_steps, "max_steps", 1)
+    check_number(cfg.critic_lr, "critic_lr", low=0.0, open_low=True)
+    check_int(cfg.max_episodes, "max_episodes", low=1)
+    check_int(cfg.max_steps, "max_steps", low=1)
     if cfg.solve_score is not None:
-        _check_number(cfg.solve_score, "solve_score")
-    _check_int(cfg.check_episodes, "check_episodes", 1)
-    _check_int(cfg.check_every, "check_every", 1)
+        check_number(cfg.solve_score, "solve_score")
+    check_int(cfg.check_episodes, "check_episodes", low=1)
+    check_int(cfg.check_every, "check_every", low=1)
 
 
 @dataclass(frozen=True)
@@ -788,13 +764,8 @@ class ReinforceConfig:
 
     def __post_init__(self) -> None:
         _common_checks(self)
-        if self.baseline not in ("none", "mean", "value"):
-            raise ValueError(
-                f"baseline must be 'none', 'mean' or 'value', got {self.baseline!r}"
-            )
-        if not isinstance(self.normalize, (bool, np.bool_)):
-            raise ValueError(f"normalize must be True or False, got {self.normalize!r}")
-        _check_unit(self.mean_decay, "mean_decay")
+        check_choice(self.baseline, "baseline", ("none", "mean", "value"))
+        check_unit(self.mean_decay, "mean_decay")
 
 
 @dataclass(frozen=True)
@@ -837,11 +808,9 @@ class ActorCriticConfig:
 
     def __post_init__(self) -> None:
         _common_checks(self)
-        _check_unit(self.lam, "lam")
+        check_unit(self.lam, "lam")
         if self.n_steps is not None:
-            _check_int(self.n_steps, "n_steps", 1)
-        if not isinstance(self.normalize, (bool, np.bool_)):
-            raise ValueError(f"normalize must be True or False, got {self.normalize!r}")
+            check_int(self.n_steps, "n_steps", low=1)
 
 
 def _config(cls: type, config: Any, overrides: dict[str, Any]) -> Any:
@@ -882,8 +851,6 @@ def _make_policy(cfg: Any, n_features: int, n_actions: int, rng) -> Any:
 
 
 def _make_critic(cfg: Any, n_features: int, rng) -> Any:
-    from rlbook.nn import MLP, Adam
-
     critic = MLP(
         [n_features, *cfg.critic_hidden, 1],
         rng=rng,
@@ -895,8 +862,6 @@ def _make_critic(cfg: Any, n_features: int, rng) -> Any:
 
 def _fit_critic(critic: Any, opt: Any, X: np.ndarray, targets: np.ndarray) -> float:
     """One Adam step on the mean squared error ``mean((V(x) - target)^2)``."""
-    from rlbook.nn import mse_loss
-
     pred, cache = critic.forward(X)
     loss, dpred = mse_loss(pred[:, 0], targets)
     _, grads = critic.backward(dpred[:, None], cache)
@@ -920,29 +885,12 @@ def _solved_check(agent: Any, check_env: Any, cfg: Any) -> tuple[float, bool]:
     the first whose return is below ``solve_score``: solved when all
     ``check_episodes`` of them reach it. Returns the mean return of the episodes
     played and whether the policy counts as solved."""
-    from rlbook.rollout import run_episode
-
     returns = []
     for i in range(cfg.check_episodes):
         returns.append(run_episode(agent, check_env, CHECK_SEED + i).episode_return)
         if returns[-1] < cfg.solve_score:
             return float(np.mean(returns)), False
     return float(np.mean(returns)), True
-
-
-def _history(rows: dict[str, list]) -> pd.DataFrame:
-    return pd.DataFrame(
-        {
-            "episode": np.arange(len(rows["return"]), dtype=np.int64),
-            "step": np.asarray(rows["step"], dtype=np.int64),
-            "return": np.asarray(rows["return"], dtype=float),
-            "length": np.asarray(rows["length"], dtype=np.int64),
-            "terminated": np.asarray(rows["terminated"], dtype=bool),
-            "truncated": np.asarray(rows["truncated"], dtype=bool),
-            "check_return": np.asarray(rows["check_return"], dtype=float),
-            "time_s": np.asarray(rows["time_s"], dtype=float),
-        }
-    )
 
 
 def train_reinforce(
@@ -1001,8 +949,7 @@ def train_reinforce(
     [[0, 14, 14], [1, 38, 24], [2, 64, 26]]
     """
     cfg = _config(ReinforceConfig, config, overrides)
-    seed = _check_int(seed, "seed", 0)
-    from rlbook.nn import Adam
+    seed = check_seed(seed)
 
     n_features, n_actions = _spaces(env)
     rng = np.random.default_rng(seed)
@@ -1013,8 +960,8 @@ def train_reinforce(
         critic, critic_opt = _make_critic(cfg, n_features, rng)
     mean_baseline = 0.0
     check_env = copy.deepcopy(env) if cfg.solve_score is not None else None
-    rows: dict[str, list] = {k: [] for k in _HISTORY_COLUMNS}
-    steps, last_check, start = 0, -cfg.check_every, time.perf_counter()
+    log = _EpisodeLog()
+    steps, last_check = 0, -cfg.check_every
 
     obs, _ = env.reset(seed=seed)
     for episode in range(cfg.max_episodes):
@@ -1057,26 +1004,10 @@ def train_reinforce(
         ):
             last_check = episode
             check, solved = _solved_check(agent, check_env, cfg)
-        for k, v in zip(
-            _HISTORY_COLUMNS[1:],
-            (
-                steps,
-                ret,
-                len(rewards),
-                terminated,
-                truncated,
-                check,
-                time.perf_counter() - start,
-            ),
-            strict=True,
-        ):
-            rows[k].append(v)
-        if solved:
+        log.add(ret, len(rewards), terminated, truncated, check)
+        if solved or steps >= cfg.max_steps:
             break
-        if steps >= cfg.max_steps:
-            break
-    rows["episode"] = list(range(len(rows["return"])))
-    return TrainingRun(agent, _history(rows))
+    return TrainingRun(agent, log.history())
 
 
 def train_actor_critic(
@@ -1112,8 +1043,7 @@ def train_actor_critic(
     True
     """
     cfg = _config(ActorCriticConfig, config, overrides)
-    seed = _check_int(seed, "seed", 0)
-    from rlbook.nn import Adam
+    seed = check_seed(seed)
 
     n_features, n_actions = _spaces(env)
     rng = np.random.default_rng(seed)
@@ -1123,8 +1053,8 @@ def train_actor_critic(
     critic, critic_opt = _make_critic(cfg, n_features, rng)
     segment = math.inf if cfg.n_steps is None else cfg.n_steps
     check_env = copy.deepcopy(env) if cfg.solve_score is not None else None
-    rows: dict[str, list] = {k: [] for k in _HISTORY_COLUMNS}
-    steps, last_check, start = 0, -cfg.check_every, time.perf_counter()
+    log = _EpisodeLog()
+    steps, last_check = 0, -cfg.check_every
 
     obs, _ = env.reset(seed=seed)
     episode, ep_return, ep_length = 0, 0.0, 0
@@ -1162,81 +1092,15 @@ def train_actor_critic(
         ):
             last_check = episode
             check, solved = _solved_check(agent, check_env, cfg)
-        for k, v in zip(
-            _HISTORY_COLUMNS[1:],
-            (
-                steps,
-                ep_return,
-                ep_length,
-                terminated,
-                truncated,
-                check,
-                time.perf_counter() - start,
-            ),
-            strict=True,
-        ):
-            rows[k].append(v)
-        if solved:
-            break
-        if steps >= cfg.max_steps:
+        log.add(ep_return, ep_length, terminated, truncated, check)
+        if solved or steps >= cfg.max_steps:
             break
         episode += 1
         ep_return, ep_length = 0.0, 0
         obs, _ = env.reset()
-    return TrainingRun(agent, _history(rows))
+    return TrainingRun(agent, log.history())
 
 
-# ------------------------------------------------------------------ experiments
-#: seeds of the final greedy evaluation (unseen in training and in its checks)
+#: seeds of the final greedy evaluation of a trained agent (chapter 6, the benchmark
+#: and ``python -m rlbook.experiments pg``): unseen in training and in its checks
 EVAL_SEED = 1_000_000_000
-
-#: named settings run by ``python -m rlbook.experiments pg`` and the benchmark
-VARIANTS: dict[str, tuple[Any, dict[str, Any]]] = {
-    "reinforce": (train_reinforce, {}),
-    "reinforce_value": (train_reinforce, {"baseline": "value"}),
-    "actor_critic": (train_actor_critic, {}),
-}
-
-
-def run_variant(
-    variant: str,
-    seed: int,
-    *,
-    env_id: str = "CartPole-v1",
-    eval_episodes: int = 20,
-    solve_score: float = 475.0,
-) -> tuple[dict[str, Any], pd.DataFrame]:
-    """Train one :data:`VARIANTS` entry on ``env_id`` and evaluate it greedily.
-
-    Returns the summary row (``variant, seed, env_steps, episodes, wall_s,
-    eval_return, solved``; the evaluation is ``eval_episodes`` episodes from seeds
-    ``EVAL_SEED + i``, never seen in training) and the training history with
-    ``variant`` and ``seed`` columns in front.
-    """
-    import gymnasium as gym
-
-    from rlbook.rollout import evaluate
-
-    if variant not in VARIANTS:
-        raise ValueError(f"variant must be one of {sorted(VARIANTS)}, got {variant!r}")
-    train, kw = VARIANTS[variant]
-    start = time.perf_counter()
-    run = train(gym.make(env_id), seed=seed, **kw)
-    wall = time.perf_counter() - start
-    score = evaluate(
-        run.agent, gym.make(env_id), episodes=eval_episodes, seed=EVAL_SEED
-    )
-    h = run.history
-    row = {
-        "variant": variant,
-        "seed": seed,
-        "env_steps": int(h["step"].iloc[-1]),
-        "episodes": len(h),
-        "wall_s": round(wall, 3),
-        "eval_return": round(score, 2),
-        "solved": bool(score >= solve_score),
-    }
-    curve = h.copy()
-    curve.insert(0, "seed", seed)
-    curve.insert(0, "variant", variant)
-    return row, curve

@@ -209,7 +209,7 @@ def test_actor_critic_update_hints(fn, hint):
 
 
 def test_actor_critic_update_bad_return():
-    with pytest.raises(AssertionError, match=r"must return \(theta, w\)"):
+    with pytest.raises(AssertionError, match=r"return \(theta, w\), or update both"):
         checks.check_actor_critic_update(lambda *args: 3.0)
 
 
@@ -232,3 +232,20 @@ def test_unattempted_exercise_prints_one_line(check, exercise, capsys):
         f"Exercise {exercise} is not attempted yet: replace "
         "`raise NotImplementedError` with your answer"
     ]
+
+
+def test_changing_an_input_is_a_wrong_answer():
+    def grad_in_place(theta, x, a):
+        theta[:] = grad_right(theta, x, a)
+        return theta
+
+    with pytest.raises(AssertionError, match="changed its input theta"):
+        checks.check_grad_log_softmax(grad_in_place)
+
+
+def test_an_error_in_the_student_code_is_reported():
+    def broken(rewards, baseline, gamma):
+        return returns_to_go(rewards, gamma) - baselin  # noqa: F821
+
+    with pytest.raises(AssertionError, match="NameError"):
+        checks.check_baseline_advantage(broken)

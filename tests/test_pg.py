@@ -4,6 +4,7 @@ two learners on CartPole-v1."""
 
 import gymnasium as gym
 import numpy as np
+import pandas as pd
 import pytest
 
 from rlbook.pg import (
@@ -283,7 +284,7 @@ def test_training_stops_when_solved():
         (lambda: gae([1.0], [0.0], [0.0], True, 0.9, 2.0), "lam must be in"),
         (lambda: gae([1.0], [0.0], [0.0], [1, 0], 0.9, 0.5), "terminated must be"),
         (lambda: td_errors([1.0], [0.0], [0.0], "yes", 0.9), "terminated must be"),
-        (lambda: LinearSoftmaxPolicy(3, 1), "n_actions must be >= 2"),
+        (lambda: LinearSoftmaxPolicy(3, 1), "n_actions must be an integer >= 2"),
         (lambda: LinearSoftmaxPolicy(3, 2).probs(np.zeros(4)), r"shape \(3,\)"),
         (lambda: LinearSoftmaxPolicy(3, 2).grad_log_prob(np.zeros(3), 2), "action 2"),
         (
@@ -305,7 +306,10 @@ def test_training_stops_when_solved():
         ),
         (lambda: ReinforceConfig(baseline="median"), "baseline must be"),
         (lambda: ReinforceConfig(gamma=-0.1), "gamma must be in"),
-        (lambda: ActorCriticConfig(n_steps=0), "n_steps must be >= 1"),
+        (lambda: ReinforceConfig(lr=True), "lr must be a number"),
+        (lambda: ReinforceConfig(normalize="yes"), "normalize must be a bool"),
+        (lambda: ReinforceConfig(policy="cnn"), "policy must be one of"),
+        (lambda: ActorCriticConfig(n_steps=0), "n_steps must be an integer >= 1"),
         (lambda: ActorCriticConfig(hidden=[32]), "hidden must be a tuple"),
         (
             lambda: train_reinforce(gym.make("CartPole-v1"), learning_rate=0.1),
@@ -325,3 +329,38 @@ def test_training_stops_when_solved():
 def test_errors_name_the_offender(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+# ------------------------------------------------------------------ experiment
+def test_pg_experiment_writes_both_files(tmp_path, capsys):
+    from rlbook import experiments as ex
+    from rlbook.experiments.pg import SUMMARY_COLUMNS
+
+    assert ex.EXPERIMENTS["pg"].outputs == {
+        "summary": "pg_summary.csv",
+        "curves": "pg_curves.csv",
+    }
+    args = ["pg", "--seeds", "4", "--variants", "reinforce", "--workers", "1"]
+    assert ex.main([*args, "--out-dir", str(tmp_path)]) == 0
+    assert "reinforce: 1/1 solved" in capsys.readouterr().out
+    summary = pd.read_csv(tmp_path / "pg_summary.csv")
+    curves = pd.read_csv(tmp_path / "pg_curves.csv")
+    assert tuple(summary.columns) == SUMMARY_COLUMNS
+    assert list(curves.columns[:7]) == [
+        "variant",
+        "seed",
+        "episode",
+        "step",
+        "return",
+        "length",
+        "terminated",
+    ]
+    assert summary["env_steps"].iloc[0] == curves["step"].iloc[-1]
+    assert summary["episodes"].iloc[0] == len(curves)
+
+
+def test_run_variant_rejects_unknown_names():
+    from rlbook.experiments.pg import run_variant
+
+    with pytest.raises(ValueError, match="variant must be one of"):
+        run_variant("ppo", 0)

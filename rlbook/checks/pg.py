@@ -4,7 +4,7 @@ Each ``check_*(student_fn)`` calls the student's function on copies of hand-made
 seeded random cases, compares with :mod:`rlbook.pg`'s answer, prints one success
 line, or raises ``AssertionError`` with a hint naming the mistake it recognises.
 A function that still raises ``NotImplementedError`` gets one line saying the
-exercise is not attempted yet.
+exercise is not attempted yet (:mod:`rlbook.checks._common`).
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from rlbook.checks._common import as_array, call, checker, compare, fail
 from rlbook.pg import returns_to_go, softmax
 
 __all__ = [
@@ -23,51 +24,16 @@ __all__ = [
 ]
 
 
-class _NotAttempted(Exception):
-    pass
-
-
-def _call(fn: Callable, exercise: str, *args: Any) -> Any:
-    try:
-        return fn(*args)
-    except NotImplementedError:
-        raise _NotAttempted(exercise) from None
-
-
-def _not_attempted(exercise: str) -> None:
-    print(
-        f"Exercise {exercise} is not attempted yet: replace "
-        "`raise NotImplementedError` with your answer"
-    )
-
-
-def _ok(name: str, n: int) -> None:
-    print(f"\u2713 {name} passed {n} checks")
-
-
-def _array(got: Any, what: str) -> np.ndarray:
-    try:
-        arr = np.asarray(got, dtype=float)
-    except (TypeError, ValueError):
-        raise AssertionError(
-            f"{what}: expected numbers, got {type(got).__name__}"
-        ) from None
-    return arr
-
-
-def _fail(what: str, want: np.ndarray, got: np.ndarray, hint: str) -> None:
-    diff = (
-        float(np.max(np.abs(got - want))) if got.shape == want.shape else float("nan")
-    )
-    with np.printoptions(precision=4, suppress=True):
-        raise AssertionError(
-            f"{what}: expected\n{want}\ngot\n{got}\n(largest difference "
-            f"{diff:.3g}, tolerance 1e-6). {hint}"
-        )
-
-
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
     return a.shape == b.shape and bool(np.allclose(a, b, atol=1e-6, rtol=0))
+
+
+def _reject(got: np.ndarray, want: np.ndarray, what: str, hint: str) -> None:
+    """Fail with the hint: the largest difference when the shapes agree, else the
+    two shapes."""
+    if got.shape != want.shape:
+        fail(f"{what}: expected shape {want.shape}, got {got.shape}. {hint}")
+    compare(got, want, what, hint)
 
 
 # ------------------------------------------------------------ Exercise 6.1
@@ -94,55 +60,52 @@ def _grad_cases() -> list[tuple[np.ndarray, np.ndarray, int, str]]:
     return cases
 
 
-def check_grad_log_softmax(fn: Callable[[Any, Any, int], Any]) -> None:
+@checker("Exercise 6.1", "grad_log_softmax")
+def check_grad_log_softmax(fn: Callable[[Any, Any, int], Any]) -> int:
     """Check Exercise 6.1: ``fn(theta, x, a)`` returns
     :math:`\\nabla_\\theta \\log \\pi(a \\mid x)` for logits ``x @ theta``
     (``theta`` of shape (n_features, n_actions)), i.e. ``np.outer(x, e_a - pi)``."""
-    try:
-        for theta, x, a, label in _grad_cases():
-            got = _array(
-                _call(fn, "6.1", theta.copy(), x.copy(), a), "grad_log_softmax"
+    cases = _grad_cases()
+    for theta, x, a, label in cases:
+        out, _ = call(fn, theta, x, a, names=("theta", "x", "a"))
+        got = as_array(out, "grad_log_softmax")
+        pi = softmax(x @ theta)
+        e = np.eye(theta.shape[1])[a]
+        want = np.outer(x, e - pi)
+        if _same(got, want):
+            continue
+        what = f"grad_log_softmax ({label}, action {a})"
+        if got.shape == want.T.shape and _same(got.T, want):
+            hint = (
+                "Your gradient is transposed: it must have theta's shape "
+                "(n_features, n_actions), np.outer(x, e_a - pi)."
             )
-            pi = softmax(x @ theta)
-            e = np.eye(theta.shape[1])[a]
-            want = np.outer(x, e - pi)
-            if _same(got, want):
-                continue
-            what = f"grad_log_softmax ({label}, action {a})"
-            if got.shape == want.T.shape and _same(got.T, want):
-                hint = (
-                    "Your gradient is transposed: it must have theta's shape "
-                    "(n_features, n_actions), np.outer(x, e_a - pi)."
-                )
-            elif got.shape != want.shape:
-                hint = f"The gradient has theta's shape {theta.shape}."
-            elif _same(got, np.outer(x, e)):
-                hint = (
-                    "You forgot the -pi term: log pi(a|x) = z_a - log sum_b exp(z_b), "
-                    "and the log-sum-exp contributes -x pi_b to every column b."
-                )
-            elif _same(got, np.outer(x, e + pi * (1 - 2 * e))):
-                hint = (
-                    "The columns of the actions not taken have the wrong sign: "
-                    "they are -x pi_b (raising another action's logit lowers "
-                    "pi(a|x))."
-                )
-            elif _same(got, -want):
-                hint = "The sign is flipped: the gradient of log pi is x (e_a - pi)."
-            elif _same(got, np.outer(x, e - pi) * pi[a]) or _same(
-                got, np.outer(x, pi[a] * (e - pi))
-            ):
-                hint = (
-                    "That is the gradient of pi(a|x); the log's gradient divides "
-                    "it by pi(a|x)."
-                )
-            else:
-                hint = "Compute pi = softmax(x @ theta), then np.outer(x, e_a - pi)."
-            _fail(what, want, got, hint)
-    except _NotAttempted as e:
-        _not_attempted(str(e))
-        return
-    _ok("grad_log_softmax", len(_grad_cases()))
+        elif got.shape != want.shape:
+            hint = f"The gradient has theta's shape {theta.shape}."
+        elif _same(got, np.outer(x, e)):
+            hint = (
+                "You forgot the -pi term: log pi(a|x) = z_a - log sum_b exp(z_b), "
+                "and the log-sum-exp contributes -x pi_b to every column b."
+            )
+        elif _same(got, np.outer(x, e + pi * (1 - 2 * e))):
+            hint = (
+                "The columns of the actions not taken have the wrong sign: "
+                "they are -x pi_b (raising another action's logit lowers "
+                "pi(a|x))."
+            )
+        elif _same(got, -want):
+            hint = "The sign is flipped: the gradient of log pi is x (e_a - pi)."
+        elif _same(got, np.outer(x, e - pi) * pi[a]) or _same(
+            got, np.outer(x, pi[a] * (e - pi))
+        ):
+            hint = (
+                "That is the gradient of pi(a|x); the log's gradient divides "
+                "it by pi(a|x)."
+            )
+        else:
+            hint = "Compute pi = softmax(x @ theta), then np.outer(x, e_a - pi)."
+        _reject(got, want, what, hint)
+    return len(cases)
 
 
 # ------------------------------------------------------------ Exercise 6.2
@@ -167,44 +130,42 @@ def _advantage_cases() -> list[tuple[list, list, float, str]]:
     return cases
 
 
-def check_baseline_advantage(fn: Callable[[Any, Any, float], Any]) -> None:
+@checker("Exercise 6.2", "baseline_advantage")
+def check_baseline_advantage(fn: Callable[[Any, Any, float], Any]) -> int:
     """Check Exercise 6.2: ``fn(rewards, baseline, gamma)`` returns
     :math:`A_t = G_t - b_t` with :math:`G_t` the returns to go."""
     cases = _advantage_cases()
-    try:
-        for rewards, b, gamma, label in cases:
-            got = _array(_call(fn, "6.2", list(rewards), list(b), gamma), "advantage")
-            r, base = np.asarray(rewards), np.asarray(b)
-            G = returns_to_go(r, gamma)
-            want = G - base
-            if _same(got, want):
-                continue
-            what = f"advantage ({label}, gamma={gamma:.2f})"
-            if got.shape != want.shape:
-                hint = f"Return one advantage per step: shape {want.shape}."
-            elif _same(got, G + base):
-                hint = "The baseline is subtracted, not added: A_t = G_t - b_t."
-            elif _same(got, G):
-                hint = "You did not subtract the baseline b_t."
-            elif _same(got, G[0] - base):
-                hint = (
-                    "Every step got the full return G_0; weight step t by the "
-                    "return from t on, G_t (rlbook.pg.returns_to_go)."
-                )
-            elif _same(got, r - base):
-                hint = (
-                    "That weights each action by its own step's reward only (the "
-                    "seed text's formula); use the return from t on, G_t."
-                )
-            elif _same(got, base - G):
-                hint = "The sign is flipped: A_t = G_t - b_t."
-            else:
-                hint = "Compute G = returns_to_go(rewards, gamma), then G - baseline."
-            _fail(what, want, got, hint)
-    except _NotAttempted as e:
-        _not_attempted(str(e))
-        return
-    _ok("baseline_advantage", len(cases))
+    for rewards, b, gamma, label in cases:
+        out, _ = call(fn, rewards, b, gamma, names=("rewards", "baseline", "gamma"))
+        got = as_array(out, "advantage")
+        r, base = np.asarray(rewards), np.asarray(b)
+        G = returns_to_go(r, gamma)
+        want = G - base
+        if _same(got, want):
+            continue
+        what = f"advantage ({label}, gamma={gamma:.2f})"
+        if got.shape != want.shape:
+            hint = f"Return one advantage per step: shape {want.shape}."
+        elif _same(got, G + base):
+            hint = "The baseline is subtracted, not added: A_t = G_t - b_t."
+        elif _same(got, G):
+            hint = "You did not subtract the baseline b_t."
+        elif _same(got, G[0] - base):
+            hint = (
+                "Every step got the full return G_0; weight step t by the "
+                "return from t on, G_t (rlbook.pg.returns_to_go)."
+            )
+        elif _same(got, r - base):
+            hint = (
+                "That weights each action by its own step's reward only (the "
+                "seed text's formula); use the return from t on, G_t."
+            )
+        elif _same(got, base - G):
+            hint = "The sign is flipped: A_t = G_t - b_t."
+        else:
+            hint = "Compute G = returns_to_go(rewards, gamma), then G - baseline."
+        _reject(got, want, what, hint)
+    return len(cases)
 
 
 # ------------------------------------------------------------ Exercise 6.3
@@ -272,38 +233,48 @@ def _ac_cases() -> list[tuple]:
     return cases
 
 
-def check_actor_critic_update(fn: Callable[..., Any]) -> None:
+@checker("Exercise 6.3", "actor_critic_update")
+def check_actor_critic_update(fn: Callable[..., Any]) -> int:
     """Check Exercise 6.3: ``fn(theta, w, x, a, r, x_next, terminated, gamma,
     alpha_actor, alpha_critic)`` does one one-step actor-critic update with a linear
     critic ``V(x) = x @ w`` and a linear softmax actor (logits ``x @ theta``) and
     returns ``(theta, w)``, or updates both arrays in place and returns None."""
     cases = _ac_cases()
-    try:
-        for case in cases:
-            theta, w, x, a, r, x_next, term, gamma, aa, ac, label = case
-            th, ww = theta.copy(), w.copy()
-            out = _call(
-                fn, "6.3", th, ww, x.copy(), a, r, x_next.copy(), term, gamma, aa, ac
+    names = ("theta", "w", "x", "a", "r", "x_next", "terminated", "gamma")
+    for case in cases:
+        theta, w, x, a, r, x_next, term, gamma, aa, ac, label = case
+        out, copies = call(
+            fn,
+            theta,
+            w,
+            x,
+            a,
+            r,
+            x_next,
+            term,
+            gamma,
+            aa,
+            ac,
+            names=names,
+            mutates=True,
+        )
+        if out is None:  # updated in place
+            got_theta, got_w = copies[0], copies[1]
+        elif isinstance(out, (tuple, list)) and len(out) == 2:
+            got_theta, got_w = out
+        else:
+            fail(
+                "return (theta, w), or update both arrays in place and return "
+                f"None; got {type(out).__name__}"
             )
-            if out is None:
-                got_theta, got_w = th, ww
-            else:
-                try:
-                    got_theta, got_w = out
-                except (TypeError, ValueError):
-                    raise AssertionError(
-                        "actor_critic_update must return (theta, w) or update both "
-                        "in place and return None"
-                    ) from None
-            got_theta = _array(got_theta, "theta")
-            got_w = _array(got_w, "w")
-            want_theta, want_w, delta = _reference_ac(
-                theta, w, x, a, r, x_next, term, gamma, aa, ac
-            )
-            if _same(got_theta, want_theta) and _same(got_w, want_w):
-                continue
-            what = f"actor_critic_update ({label})"
-            nomask_theta, nomask_w, _ = _reference_ac(
+        got_theta = as_array(got_theta, "theta")
+        got_w = as_array(got_w, "w")
+        want_theta, want_w, delta = _reference_ac(
+            theta, w, x, a, r, x_next, term, gamma, aa, ac
+        )
+        what = f"actor_critic_update ({label})"
+        if not _same(got_w, want_w):
+            _, nomask_w, _ = _reference_ac(
                 theta, w, x, a, r, x_next, False, gamma, aa, ac
             )
             if term and _same(got_w, nomask_w):
@@ -311,60 +282,48 @@ def check_actor_critic_update(fn: Callable[..., Any]) -> None:
                     "After a terminal transition there is no next state: the TD "
                     "error is r - V(x), without gamma * V(x_next)."
                 )
-                _fail(what + ", w", want_w, got_w, hint)
-            if not _same(got_w, want_w):
-                if _same(got_w, w - ac * delta * x):
-                    hint = (
-                        "The critic moves V(x) towards the target: "
-                        "w += alpha_critic * delta * x."
-                    )
-                elif _same(got_w, w):
-                    hint = "w did not change: update it in place or return it."
-                else:
-                    hint = (
-                        "delta = r + gamma * (1 - terminated) * x_next @ w - x @ w; "
-                        "then w += alpha_critic * delta * x."
-                    )
-                _fail(what + ", w", want_w, got_w, hint)
-            if got_theta.shape != want_theta.shape:
-                if got_theta.shape == want_theta.T.shape:
-                    hint = (
-                        "theta came back transposed: keep its shape "
-                        "(n_features, n_actions)."
-                    )
-                else:
-                    hint = f"theta must keep its shape {theta.shape}."
-                _fail(what + ", theta", want_theta, got_theta, hint)
-            _, _, delta_new = _reference_ac(
-                theta, want_w, x, a, r, x_next, term, gamma, aa, ac
-            )
-            pi = softmax(x @ theta)
-            e = np.eye(theta.shape[1])[a]
-            if _same(got_theta.T, want_theta):
+            elif _same(got_w, w - ac * delta * x):
                 hint = (
-                    "theta came back transposed: keep its shape "
-                    "(n_features, n_actions), one column per action."
+                    "The critic moves V(x) towards the target: "
+                    "w += alpha_critic * delta * x."
                 )
-            elif _same(got_theta, theta + aa * delta_new * np.outer(x, e - pi)):
-                hint = (
-                    "The actor used the TD error recomputed after the critic's "
-                    "update; compute delta once, before updating either."
-                )
-            elif _same(got_theta, theta + aa * delta * np.outer(x, e)):
-                hint = "The actor's gradient lacks the -pi term: np.outer(x, e_a - pi)."
-            elif _same(got_theta, theta - aa * delta * np.outer(x, e - pi)):
-                hint = (
-                    "The actor climbs: theta += alpha_actor * delta * grad log pi(a|x)."
-                )
-            elif _same(got_theta, theta):
-                hint = "theta did not change: update it in place or return it."
+            elif _same(got_w, w):
+                hint = "w did not change: update it in place or return it."
             else:
                 hint = (
-                    "theta += alpha_actor * delta * np.outer(x, e_a - pi) with "
-                    "pi = softmax(x @ theta)."
+                    "delta = r + gamma * (1 - terminated) * x_next @ w - x @ w; "
+                    "then w += alpha_critic * delta * x."
                 )
-            _fail(what + ", theta", want_theta, got_theta, hint)
-    except _NotAttempted as e:
-        _not_attempted(str(e))
-        return
-    _ok("actor_critic_update", len(cases))
+            _reject(got_w, want_w, what + ", w", hint)
+        if _same(got_theta, want_theta):
+            continue
+        _, _, delta_new = _reference_ac(
+            theta, want_w, x, a, r, x_next, term, gamma, aa, ac
+        )
+        pi = softmax(x @ theta)
+        e = np.eye(theta.shape[1])[a]
+        if got_theta.T.shape == want_theta.shape and _same(got_theta.T, want_theta):
+            hint = (
+                "theta came back transposed: keep its shape (n_features, "
+                "n_actions), one column per action."
+            )
+        elif got_theta.shape != want_theta.shape:
+            hint = f"theta must keep its shape {theta.shape}."
+        elif _same(got_theta, theta + aa * delta_new * np.outer(x, e - pi)):
+            hint = (
+                "The actor used the TD error recomputed after the critic's "
+                "update; compute delta once, before updating either."
+            )
+        elif _same(got_theta, theta + aa * delta * np.outer(x, e)):
+            hint = "The actor's gradient lacks the -pi term: np.outer(x, e_a - pi)."
+        elif _same(got_theta, theta - aa * delta * np.outer(x, e - pi)):
+            hint = "The actor climbs: theta += alpha_actor * delta * grad log pi(a|x)."
+        elif _same(got_theta, theta):
+            hint = "theta did not change: update it in place or return it."
+        else:
+            hint = (
+                "theta += alpha_actor * delta * np.outer(x, e_a - pi) with "
+                "pi = softmax(x @ theta)."
+            )
+        _reject(got_theta, want_theta, what + ", theta", hint)
+    return len(cases)

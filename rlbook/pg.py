@@ -759,7 +759,7 @@ class ReinforceConfig:
     max_episodes: int = 3000
     max_steps: int = 500_000
     solve_score: float | None = 475.0
-    check_episodes: int = 20
+    check_episodes: int = 50
     check_every: int = 10
 
     def __post_init__(self) -> None:
@@ -803,7 +803,7 @@ class ActorCriticConfig:
     max_episodes: int = 3000
     max_steps: int = 500_000
     solve_score: float | None = 475.0
-    check_episodes: int = 20
+    check_episodes: int = 50
     check_every: int = 10
 
     def __post_init__(self) -> None:

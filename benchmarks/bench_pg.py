@@ -115,9 +115,9 @@ def dqn_steps() -> dict[int, tuple[int, float, bool]] | None:
 
     df = pd.read_csv(path)
     if "variant" in df:
-        default = (
-            "default" if "default" in set(df["variant"]) else df["variant"].iloc[0]
-        )
+        names = list(dict.fromkeys(df["variant"]))
+        # chapter 5's defaults are the variant "double_dqn"
+        default = next((v for v in ("double_dqn", "default") if v in names), names[0])
         df = df[df["variant"] == default]
     return {
         int(r.seed): (int(r.env_steps), float(r.wall_s), bool(r.solved))

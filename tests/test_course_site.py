@@ -127,7 +127,8 @@ def test_front_page_lists_every_chapter_with_summary_and_runtime(edition):
     for path in NOTEBOOKS:
         info = chapter_info(course(path))
         summary = " ".join(re.sub(r"[`$*]", "", info["summary"]).split())[:40]
-        assert info["title"] in text and info["runtime"] in text
+        runtime = " ".join(re.sub(r"[`$*]", "", info["runtime"]).split())
+        assert info["title"] in text and runtime in text
         assert summary.split(" ")[2] in text  # the summary's words (math is typeset)
         assert f"{path.stem}.html" in hrefs
     assert f"{edition} edition" in text

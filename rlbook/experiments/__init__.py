@@ -38,7 +38,14 @@ import pandas as pd
 
 from rlbook._parallel import parallel_map
 
-__all__ = ["EXPERIMENTS", "Experiment", "main", "parse_seeds", "write_csv_atomic"]
+__all__ = [
+    "EXPERIMENTS",
+    "Experiment",
+    "main",
+    "parse_seeds",
+    "solved_per_variant",
+    "write_csv_atomic",
+]
 
 DEFAULT_OUT_DIR = Path("data")
 
@@ -81,6 +88,16 @@ class Experiment:
     add_options: Callable[[argparse.ArgumentParser], None] | None = None
     summary: Callable[[dict[str, pd.DataFrame]], str] | None = None
     option_names: tuple[str, ...] = field(default=(), repr=False)
+
+
+def solved_per_variant(frames: dict[str, pd.DataFrame]) -> str:
+    """The closing line of a learner experiment whose ``summary`` output has
+    ``variant`` and ``solved`` columns: ``"dqn: 2/3 solved; mse: 3/3 solved"``."""
+    s = frames["summary"]
+    return "; ".join(
+        f"{v}: {int(g['solved'].sum())}/{len(g)} solved"
+        for v, g in s.groupby("variant", sort=False)
+    )
 
 
 def _discover() -> dict[str, Experiment]:

@@ -32,7 +32,7 @@ import gymnasium as gym
 import pandas as pd
 
 from rlbook.dqn import EVAL_SEED, DQNConfig, train_dqn
-from rlbook.experiments import Experiment
+from rlbook.experiments import Experiment, solved_per_variant
 from rlbook.rollout import evaluate
 from rlbook.timing import calibration_ms
 
@@ -142,15 +142,6 @@ def _add_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _summary(frames: dict[str, pd.DataFrame]) -> str:
-    s = frames["summary"]
-    parts = [
-        f"{v}: {int(g['solved'].sum())}/{len(g)} solved"
-        for v, g in s.groupby("variant", sort=False)
-    ]
-    return "; ".join(parts)
-
-
 EXPERIMENT = Experiment(
     name="dqn",
     help="DQN on CartPole-v1 over seeds, with ablations (chapter 5)",
@@ -159,6 +150,6 @@ EXPERIMENT = Experiment(
     default_seeds="0-2",
     variants=tuple(VARIANTS),
     add_options=_add_options,
-    summary=_summary,
+    summary=solved_per_variant,
     option_names=("total_steps",),
 )

@@ -14,7 +14,7 @@ from typing import Any
 import gymnasium as gym
 import pandas as pd
 
-from rlbook.experiments import Experiment
+from rlbook.experiments import Experiment, solved_per_variant
 from rlbook.pg import EVAL_SEED, train_actor_critic, train_reinforce
 from rlbook.rollout import evaluate
 from rlbook.timing import calibration_ms
@@ -92,15 +92,6 @@ def run(*, seed: int, variant: str) -> dict[str, pd.DataFrame]:
     return {"summary": pd.DataFrame([row], columns=SUMMARY_COLUMNS), "curves": curve}
 
 
-def _summary(frames: dict[str, pd.DataFrame]) -> str:
-    s = frames["summary"]
-    parts = [
-        f"{v}: {int(g['solved'].sum())}/{len(g)} solved"
-        for v, g in s.groupby("variant", sort=False)
-    ]
-    return ", ".join(parts)
-
-
 EXPERIMENT = Experiment(
     name="pg",
     help="REINFORCE and actor-critic on CartPole-v1 over many seeds (chapter 6)",
@@ -108,5 +99,5 @@ EXPERIMENT = Experiment(
     outputs={"summary": "pg_summary.csv", "curves": "pg_curves.csv"},
     default_seeds="0-9",
     variants=tuple(VARIANTS),
-    summary=_summary,
+    summary=solved_per_variant,
 )

@@ -40,6 +40,7 @@ from rlbook._parallel import parallel_map
 
 __all__ = [
     "EXPERIMENTS",
+    "SUMMARY_COLUMNS",
     "Experiment",
     "main",
     "parse_seeds",
@@ -48,6 +49,19 @@ __all__ = [
 ]
 
 DEFAULT_OUT_DIR = Path("data")
+
+#: columns of a learner experiment's summary file (``dqn_summary.csv``,
+#: ``pg_summary.csv``): one row per variant and seed, read by chapter 8
+SUMMARY_COLUMNS = (
+    "variant",
+    "seed",
+    "env_steps",
+    "episodes",
+    "wall_s",
+    "eval_return",
+    "solved",
+    "calibration_ms",
+)
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,7 @@ import gymnasium as gym
 import pandas as pd
 
 from rlbook.dqn import EVAL_SEED, DQNConfig, train_dqn
-from rlbook.experiments import Experiment, solved_per_variant
+from rlbook.experiments import SUMMARY_COLUMNS, Experiment, solved_per_variant
 from rlbook.rollout import evaluate
 from rlbook.timing import calibration_ms
 
@@ -56,17 +56,6 @@ CURVE_COLUMNS = (
     "terminated",
     "epsilon",
     "loss",
-)
-#: columns of ``data/dqn_summary.csv``
-SUMMARY_COLUMNS = (
-    "variant",
-    "seed",
-    "env_steps",
-    "episodes",
-    "wall_s",
-    "eval_return",
-    "solved",
-    "calibration_ms",
 )
 #: variant -> the DQNConfig fields it changes
 VARIANTS: dict[str, dict] = {

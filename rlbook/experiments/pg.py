@@ -14,7 +14,7 @@ from typing import Any
 import gymnasium as gym
 import pandas as pd
 
-from rlbook.experiments import Experiment, solved_per_variant
+from rlbook.experiments import SUMMARY_COLUMNS, Experiment, solved_per_variant
 from rlbook.pg import EVAL_SEED, train_actor_critic, train_reinforce
 from rlbook.rollout import evaluate
 from rlbook.timing import calibration_ms
@@ -29,17 +29,6 @@ VARIANTS: dict[str, tuple[Any, dict[str, Any]]] = {
     "reinforce_value": (train_reinforce, {"baseline": "value"}),
 }
 
-#: columns of ``data/pg_summary.csv`` (shared with chapter 5's ``dqn_summary.csv``)
-SUMMARY_COLUMNS = (
-    "variant",
-    "seed",
-    "env_steps",
-    "episodes",
-    "wall_s",
-    "eval_return",
-    "solved",
-    "calibration_ms",
-)
 SOLVED = 475.0
 
 

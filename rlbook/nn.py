@@ -782,6 +782,36 @@ def clip_grad_norm(
 # --------------------------------------------------------------------------- check
 
 
+def _check_gradient_inputs(
+    f: Any, params: Any, grads: Any, eps: Any, max_entries: Any, rng: Any
+) -> tuple[float, Mapping[str, np.ndarray], int | None]:
+    """:func:`gradient_check`'s argument checks; returns (eps, grads, max_entries)."""
+    if not callable(f):
+        raise ValueError("gradient_check: f must be callable, f() -> loss")
+    if not isinstance(params, Mapping) or not params:
+        raise ValueError("gradient_check: params must be a non-empty dict of arrays")
+    for k, p in params.items():
+        if not isinstance(p, np.ndarray) or p.dtype != np.float64:
+            got = p.dtype if isinstance(p, np.ndarray) else type(p).__name__
+            raise ValueError(
+                f"gradient_check: params[{k!r}] must be a float64 ndarray "
+                f"(finite differences in float32 are too coarse), got {got}"
+            )
+    eps = _check_positive(eps, "eps", "gradient_check")
+    if grads is None:
+        out = f()
+        if not (isinstance(out, tuple) and len(out) == 2):
+            raise ValueError(
+                "gradient_check: without grads, f() must return (loss, grads)"
+            )
+        grads = out[1]
+    if max_entries is not None:
+        max_entries = _check_size(max_entries, "max_entries", "gradient_check")
+        if rng is None:
+            raise ValueError("gradient_check: max_entries needs an rng to pick entries")
+    return eps, grads, max_entries
+
+
 def gradient_check(
     f: Callable[[], Any],
     params: Mapping[str, np.ndarray],
@@ -835,29 +865,9 @@ def gradient_check(
     >>> err < 1e-8
     True
     """
-    if not callable(f):
-        raise ValueError("gradient_check: f must be callable, f() -> loss")
-    if not isinstance(params, Mapping) or not params:
-        raise ValueError("gradient_check: params must be a non-empty dict of arrays")
-    for k, p in params.items():
-        if not isinstance(p, np.ndarray) or p.dtype != np.float64:
-            got = p.dtype if isinstance(p, np.ndarray) else type(p).__name__
-            raise ValueError(
-                f"gradient_check: params[{k!r}] must be a float64 ndarray "
-                f"(finite differences in float32 are too coarse), got {got}"
-            )
-    eps = _check_positive(eps, "eps", "gradient_check")
-    if grads is None:
-        out = f()
-        if not (isinstance(out, tuple) and len(out) == 2):
-            raise ValueError(
-                "gradient_check: without grads, f() must return (loss, grads)"
-            )
-        grads = out[1]
-    if max_entries is not None:
-        max_entries = _check_size(max_entries, "max_entries", "gradient_check")
-        if rng is None:
-            raise ValueError("gradient_check: max_entries needs an rng to pick entries")
+    eps, grads, max_entries = _check_gradient_inputs(
+        f, params, grads, eps, max_entries, rng
+    )
 
     def loss() -> float:
         out = f()

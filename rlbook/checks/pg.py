@@ -233,6 +233,63 @@ def _ac_cases() -> list[tuple]:
     return cases
 
 
+def _critic_hint(got_w: np.ndarray, case: tuple, delta: float) -> str:
+    """The mistake a wrong critic weight ``got_w`` most likely comes from."""
+    theta, w, x, a, r, x_next, term, gamma, aa, ac, _ = case
+    _, nomask_w, _ = _reference_ac(theta, w, x, a, r, x_next, False, gamma, aa, ac)
+    if term and _same(got_w, nomask_w):
+        return (
+            "After a terminal transition there is no next state: the TD "
+            "error is r - V(x), without gamma * V(x_next)."
+        )
+    if _same(got_w, w - ac * delta * x):
+        return (
+            "The critic moves V(x) towards the target: w += alpha_critic * delta * x."
+        )
+    if _same(got_w, w):
+        return "w did not change: update it in place or return it."
+    return (
+        "delta = r + gamma * (1 - terminated) * x_next @ w - x @ w; "
+        "then w += alpha_critic * delta * x."
+    )
+
+
+def _actor_hint(
+    got_theta: np.ndarray,
+    want_theta: np.ndarray,
+    want_w: np.ndarray,
+    case: tuple,
+    delta: float,
+) -> str:
+    """The mistake a wrong actor parameter ``got_theta`` most likely comes from."""
+    theta, w, x, a, r, x_next, term, gamma, aa, ac, _ = case
+    _, _, delta_new = _reference_ac(theta, want_w, x, a, r, x_next, term, gamma, aa, ac)
+    pi = softmax(x @ theta)
+    e = np.eye(theta.shape[1])[a]
+    if got_theta.T.shape == want_theta.shape and _same(got_theta.T, want_theta):
+        return (
+            "theta came back transposed: keep its shape (n_features, "
+            "n_actions), one column per action."
+        )
+    if got_theta.shape != want_theta.shape:
+        return f"theta must keep its shape {theta.shape}."
+    if _same(got_theta, theta + aa * delta_new * np.outer(x, e - pi)):
+        return (
+            "The actor used the TD error recomputed after the critic's "
+            "update; compute delta once, before updating either."
+        )
+    if _same(got_theta, theta + aa * delta * np.outer(x, e)):
+        return "The actor's gradient lacks the -pi term: np.outer(x, e_a - pi)."
+    if _same(got_theta, theta - aa * delta * np.outer(x, e - pi)):
+        return "The actor climbs: theta += alpha_actor * delta * grad log pi(a|x)."
+    if _same(got_theta, theta):
+        return "theta did not change: update it in place or return it."
+    return (
+        "theta += alpha_actor * delta * np.outer(x, e_a - pi) with "
+        "pi = softmax(x @ theta)."
+    )
+
+
 @checker("Exercise 6.3", "actor_critic_update")
 def check_actor_critic_update(fn: Callable[..., Any]) -> int:
     """Check Exercise 6.3: ``fn(theta, w, x, a, r, x_next, terminated, gamma,
@@ -274,56 +331,10 @@ def check_actor_critic_update(fn: Callable[..., Any]) -> int:
         )
         what = f"actor_critic_update ({label})"
         if not _same(got_w, want_w):
-            _, nomask_w, _ = _reference_ac(
-                theta, w, x, a, r, x_next, False, gamma, aa, ac
-            )
-            if term and _same(got_w, nomask_w):
-                hint = (
-                    "After a terminal transition there is no next state: the TD "
-                    "error is r - V(x), without gamma * V(x_next)."
-                )
-            elif _same(got_w, w - ac * delta * x):
-                hint = (
-                    "The critic moves V(x) towards the target: "
-                    "w += alpha_critic * delta * x."
-                )
-            elif _same(got_w, w):
-                hint = "w did not change: update it in place or return it."
-            else:
-                hint = (
-                    "delta = r + gamma * (1 - terminated) * x_next @ w - x @ w; "
-                    "then w += alpha_critic * delta * x."
-                )
+            hint = _critic_hint(got_w, case, delta)
             _reject(got_w, want_w, what + ", w", hint)
         if _same(got_theta, want_theta):
             continue
-        _, _, delta_new = _reference_ac(
-            theta, want_w, x, a, r, x_next, term, gamma, aa, ac
-        )
-        pi = softmax(x @ theta)
-        e = np.eye(theta.shape[1])[a]
-        if got_theta.T.shape == want_theta.shape and _same(got_theta.T, want_theta):
-            hint = (
-                "theta came back transposed: keep its shape (n_features, "
-                "n_actions), one column per action."
-            )
-        elif got_theta.shape != want_theta.shape:
-            hint = f"theta must keep its shape {theta.shape}."
-        elif _same(got_theta, theta + aa * delta_new * np.outer(x, e - pi)):
-            hint = (
-                "The actor used the TD error recomputed after the critic's "
-                "update; compute delta once, before updating either."
-            )
-        elif _same(got_theta, theta + aa * delta * np.outer(x, e)):
-            hint = "The actor's gradient lacks the -pi term: np.outer(x, e_a - pi)."
-        elif _same(got_theta, theta - aa * delta * np.outer(x, e - pi)):
-            hint = "The actor climbs: theta += alpha_actor * delta * grad log pi(a|x)."
-        elif _same(got_theta, theta):
-            hint = "theta did not change: update it in place or return it."
-        else:
-            hint = (
-                "theta += alpha_actor * delta * np.outer(x, e_a - pi) with "
-                "pi = softmax(x @ theta)."
-            )
+        hint = _actor_hint(got_theta, want_theta, want_w, case, delta)
         _reject(got_theta, want_theta, what + ", theta", hint)
     return len(cases)

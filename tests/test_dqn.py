@@ -55,6 +55,7 @@ FAST = DQNConfig(
     lr=5e-3,
     learning_starts=100,
     train_every=1,
+    gradient_steps=1,
     target_update_every=50,
     batch_size=32,
     epsilon_decay_steps=500,

@@ -7,6 +7,8 @@ every trial's steps to failure to ``data/cs229_steps.csv`` (``seed, trial, steps
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pandas as pd
 
@@ -14,7 +16,14 @@ from rlbook.experiments import Experiment
 from rlbook.model_based import flattened_at, run_cs229
 from rlbook.stats import moving_average
 
-__all__ = ["CS229_COLUMNS", "EXPERIMENT", "cs229_row", "run"]
+__all__ = [
+    "CS229_COLUMNS",
+    "EXPERIMENT",
+    "VARIANT_COLUMNS",
+    "cs229_row",
+    "run",
+    "variant_row",
+]
 
 #: Columns of ``data/cs229_seeds.csv``.
 CS229_COLUMNS = (
@@ -55,6 +64,30 @@ def cs229_row(seed: int) -> dict[str, object]:
         "failures_after_flat": res.num_failures - flat,
         "vi_sweeps_total": int(res.vi_sweeps.sum()),
     }
+
+
+#: columns of the variant experiments' files (``cs229_bins``, ``cs229_errata``)
+VARIANT_COLUMNS = (
+    "variant",
+    "seed",
+    "failures",
+    "converged",
+    "final_smoothed_log_steps",
+)
+
+
+def variant_row(res: Any, seed: int, variant: str) -> pd.DataFrame:
+    """One row of a variant experiment: failures to stop and the final level (the
+    mean log(steps to failure) of the last 30 trials) of the run ``res``."""
+    m = moving_average(res.log_steps, min(WINDOW, res.num_failures))
+    row = {
+        "variant": variant,
+        "seed": seed,
+        "failures": res.num_failures,
+        "converged": bool(res.converged),
+        "final_smoothed_log_steps": f"{m[-1]:.4f}",
+    }
+    return pd.DataFrame([row], columns=list(VARIANT_COLUMNS))
 
 
 def run(seed: int) -> dict[str, pd.DataFrame]:

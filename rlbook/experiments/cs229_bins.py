@@ -13,29 +13,20 @@ import pandas as pd
 
 from rlbook.envs.cartpole import StateBins
 from rlbook.experiments import Experiment
+from rlbook.experiments.cs229 import VARIANT_COLUMNS, variant_row
 from rlbook.model_based import run_cs229
-from rlbook.stats import moving_average
 
 __all__ = ["BINS", "COLUMNS", "EXPERIMENT", "run"]
 
 #: The variants: cart-position edges, m.
 BINS = {"cs229": StateBins(x=(-1.5, 1.5)), "pole_c": StateBins(x=(-0.8, 0.8))}
-COLUMNS = ("variant", "seed", "failures", "converged", "final_smoothed_log_steps")
-WINDOW = 30
+COLUMNS = VARIANT_COLUMNS
 
 
 def run(seed: int, variant: str) -> dict[str, pd.DataFrame]:
     """One seed with one set of edges: failures to stop and the final level."""
     res = run_cs229(seed=seed, bins=BINS[variant])
-    m = moving_average(res.log_steps, min(WINDOW, res.num_failures))
-    row = {
-        "variant": variant,
-        "seed": seed,
-        "failures": res.num_failures,
-        "converged": bool(res.converged),
-        "final_smoothed_log_steps": f"{m[-1]:.4f}",
-    }
-    return {"bins": pd.DataFrame([row], columns=list(COLUMNS))}
+    return {"bins": variant_row(res, seed, variant)}
 
 
 def _summary(frames: dict[str, pd.DataFrame]) -> str:

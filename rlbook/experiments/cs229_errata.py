@@ -20,8 +20,8 @@ import numpy as np
 import pandas as pd
 
 from rlbook.experiments import Experiment
+from rlbook.experiments.cs229 import VARIANT_COLUMNS, variant_row
 from rlbook.model_based import cs229_main_loop
-from rlbook.stats import moving_average
 
 __all__ = [
     "COLUMNS",
@@ -32,8 +32,7 @@ __all__ = [
     "value_in_place",
 ]
 
-COLUMNS = ("variant", "seed", "failures", "converged", "final_smoothed_log_steps")
-WINDOW = 30
+COLUMNS = VARIANT_COLUMNS
 
 
 def value_in_place(mdp_data, tolerance, gamma):
@@ -75,15 +74,7 @@ VARIANTS = {
 def run(seed: int, variant: str) -> dict[str, pd.DataFrame]:
     """One seed of one variant: failures to stop and the final level."""
     res = cs229_main_loop(seed, **VARIANTS[variant])
-    m = moving_average(res.log_steps, min(WINDOW, res.num_failures))
-    row = {
-        "variant": variant,
-        "seed": seed,
-        "failures": res.num_failures,
-        "converged": bool(res.converged),
-        "final_smoothed_log_steps": f"{m[-1]:.4f}",
-    }
-    return {"errata": pd.DataFrame([row], columns=list(COLUMNS))}
+    return {"errata": variant_row(res, seed, variant)}
 
 
 EXPERIMENT = Experiment(

@@ -97,11 +97,7 @@ def plot_values(
     V = _grid(V, shape, "V").astype(float)
     rows, cols = int(shape[0]), int(shape[1])
     grid = V.reshape(rows, cols)
-    hidden = (
-        np.zeros((rows, cols), bool)
-        if mask is None
-        else _grid(mask, shape, "mask").astype(bool).reshape(rows, cols)
-    )
+    hidden = _hidden(mask, shape).reshape(rows, cols)
     shown = np.ma.masked_array(grid, hidden)
     cm = matplotlib.colormaps[cmap].with_extremes(bad="0.75")
     im = ax.imshow(shown, cmap=cm, vmin=vmin, vmax=vmax)
@@ -109,27 +105,54 @@ def plot_values(
         _hatch(ax, _grid(terminal, shape, "terminal").astype(bool), cols)
     if fmt:
         size = fontsize or max(6.0, 12.0 - 0.6 * max(rows, cols))
-        dx, dy, ha, va = (
-            (-0.45, -0.42, "left", "top")
-            if corner_numbers
-            else (0.0, 0.0, "center", "center")
+        _write_values(ax, im, grid, hidden, fmt, size, corner_numbers)
+    _cell_axes(ax, rows, cols)
+    if title:
+        ax.set_title(title)
+    if colorbar:
+        ax.figure.colorbar(im, ax=ax, fraction=0.046, pad=0.04)
+    return im
+
+
+def _hidden(mask: Any, shape: Sequence[int]) -> np.ndarray:
+    """The flat boolean ``mask`` (all False when it is None)."""
+    if mask is None:
+        return np.zeros(int(shape[0]) * int(shape[1]), bool)
+    return _grid(mask, shape, "mask").astype(bool)
+
+
+def _write_values(
+    ax: Any,
+    im: Any,
+    grid: np.ndarray,
+    hidden: np.ndarray,
+    fmt: str,
+    size: float,
+    corner: bool,
+) -> None:
+    """Write each shown cell's value, white on dark colours and black on light
+    ones (by the colour's luma), in its centre or its top-left ``corner``."""
+    dx, dy, ha, va = (
+        (-0.45, -0.42, "left", "top") if corner else (0.0, 0.0, "center", "center")
+    )
+    for (r, c), v in np.ndenumerate(grid):
+        if hidden[r, c]:
+            continue
+        red, green, blue, _ = im.cmap(im.norm(v))
+        dark = 0.299 * red + 0.587 * green + 0.114 * blue < 0.5
+        ax.text(
+            c + dx,
+            r + dy,
+            fmt.format(v),
+            ha=ha,
+            va=va,
+            fontsize=size,
+            color="white" if dark else "black",
         )
-        for r in range(rows):
-            for c in range(cols):
-                if hidden[r, c]:
-                    continue
-                v = grid[r, c]
-                red, green, blue, _ = im.cmap(im.norm(v))
-                dark = 0.299 * red + 0.587 * green + 0.114 * blue < 0.5
-                ax.text(
-                    c + dx,
-                    r + dy,
-                    fmt.format(v),
-                    ha=ha,
-                    va=va,
-                    fontsize=size,
-                    color="white" if dark else "black",
-                )
+
+
+def _cell_axes(ax: Any, rows: int, cols: int) -> None:
+    """Ticks at the cells' centres, white lines between the cells."""
     ax.set_xticks(np.arange(cols))
     ax.set_yticks(np.arange(rows))
     ax.set_xticks(np.arange(cols + 1) - 0.5, minor=True)
@@ -138,11 +161,6 @@ def plot_values(
     ax.tick_params(which="minor", length=0)
     ax.set_xlabel("column")
     ax.set_ylabel("row")
-    if title:
-        ax.set_title(title)
-    if colorbar:
-        ax.figure.colorbar(im, ax=ax, fraction=0.046, pad=0.04)
-    return im
 
 
 def _hatch(ax: Any, cells: np.ndarray, cols: int) -> None:
@@ -207,11 +225,7 @@ def plot_policy(
         raise ValueError(
             f"actions must be (S,) ints or an (S, {n_act}) mask, got shape {arr.shape}"
         )
-    hidden = (
-        np.zeros(rows * cols, bool)
-        if mask is None
-        else _grid(mask, shape, "mask").astype(bool)
-    )
+    hidden = _hidden(mask, shape)
     artists = []
     for s in range(rows * cols):
         if hidden[s]:

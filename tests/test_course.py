@@ -154,13 +154,13 @@ def test_check_command_exit_status(tmp_path, capsys):
 def test_check_of_a_missing_folder_fails_clearly(capsys):
     assert main(["check", "--notebooks", "/nonexistent"]) == 2
     assert (
-        "error: --notebooks '/nonexistent': no such folder" in capsys.readouterr().err
+        "error: --notebooks: '/nonexistent' is not a folder" in capsys.readouterr().err
     )
 
 
 def test_check_of_a_folder_without_notebooks_fails(tmp_path, capsys):
     assert main(["check", "--notebooks", str(tmp_path)]) == 2
-    assert "no .ipynb files" in capsys.readouterr().err
+    assert "--notebooks: no *.ipynb files in" in capsys.readouterr().err
 
 
 def test_build_refuses_a_folder_that_is_not_a_build(tmp_path, capsys, monkeypatch):
@@ -183,7 +183,8 @@ def test_build_refuses_an_output_path_that_is_a_file(tmp_path):
 
 
 def test_build_errors_before_sphinx_runs(tmp_path):
-    with pytest.raises(ValueError, match="notebooks: no NN_\\*.ipynb files"):
+    no_chapters = r"notebooks: no \[0-9\]\[0-9\]_\*.ipynb files"
+    with pytest.raises(ValueError, match=no_chapters):
         build_site(tmp_path, tmp_path / "out")
     with pytest.raises(ValueError, match="is not a folder"):
         build_site(tmp_path / "missing", tmp_path / "out")

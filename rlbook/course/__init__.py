@@ -27,13 +27,13 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 
 from rlbook.course.hygiene import (
     KNOWN_TAGS,
     MAX_NOTEBOOK_BYTES,
     check_cell_indices,
     notebook_findings,
+    notebook_paths,
     student_page,
     student_version,
 )
@@ -53,12 +53,7 @@ __all__ = [
 
 
 def _check(folder: str) -> int:
-    path = Path(folder)
-    if not path.is_dir():
-        raise ValueError(f"--notebooks {folder!r}: no such folder")
-    notebooks = sorted(path.glob("*.ipynb"))
-    if not notebooks:
-        raise ValueError(f"--notebooks {folder!r}: no .ipynb files in it")
+    notebooks = notebook_paths(folder, "*.ipynb", "--notebooks")
     findings = [f for p in notebooks for f in notebook_findings(p)]
     for f in findings:
         print(f)

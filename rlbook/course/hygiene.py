@@ -85,6 +85,24 @@ def _strip_solution(src: str, where: str) -> str:
     return "\n".join(out)
 
 
+def notebook_paths(folder: str | Path, pattern: str, label: str) -> list[Path]:
+    """The files of ``folder`` that match ``pattern``, sorted by name.
+
+    Raises
+    ------
+    ValueError
+        Naming ``label`` (the argument that gave the folder) when ``folder`` is not
+        a folder or holds no such file.
+    """
+    path = Path(folder)
+    if not path.is_dir():
+        raise ValueError(f"{label}: {str(folder)!r} is not a folder")
+    found = sorted(path.glob(pattern))
+    if not found:
+        raise ValueError(f"{label}: no {pattern} files in {str(folder)!r}")
+    return found
+
+
 def check_cell_indices(cells: list[dict[str, Any]]) -> set[int]:
     """Indices of the check cells: the code cell right after each solution cell,
     and every code cell that calls a ``check_...`` function."""

@@ -19,7 +19,12 @@ from pathlib import Path
 from typing import Any
 
 from rlbook.course.book_widgets import render_recipes, static_widget_outputs
-from rlbook.course.hygiene import _source, student_page, student_version
+from rlbook.course.hygiene import (
+    _source,
+    notebook_paths,
+    student_page,
+    student_version,
+)
 
 __all__ = ["EDITIONS", "MARKER", "build_site", "chapter_info", "read_notebooks"]
 
@@ -52,12 +57,7 @@ def read_notebooks(folder: str | Path) -> dict[str, dict[str, Any]]:
     """
     import nbformat
 
-    folder = Path(folder)
-    if not folder.is_dir():
-        raise ValueError(f"notebooks: {str(folder)!r} is not a folder")
-    paths = sorted(folder.glob("[0-9][0-9]_*.ipynb"))
-    if not paths:
-        raise ValueError(f"notebooks: no NN_*.ipynb files in {folder.name!r}")
+    paths = notebook_paths(folder, "[0-9][0-9]_*.ipynb", "notebooks")
     chapters = {}
     for path in paths:
         try:

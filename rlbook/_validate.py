@@ -21,6 +21,8 @@ __all__ = [
     "check_array",
     "check_bool",
     "check_choice",
+    "check_discrete",
+    "check_feature_env",
     "check_index",
     "check_int",
     "check_number",
@@ -253,3 +255,37 @@ def check_array(
         where = f"[{', '.join(map(str, bad))}]" if bad else ""
         raise ValueError(f"{name} must be finite, got {name}{where} = {arr[bad]}")
     return arr
+
+
+def check_discrete(space: Any, name: str) -> int:
+    """The ``n`` of a ``gymnasium.spaces.Discrete(n)`` space that starts at 0.
+
+    >>> import gymnasium as gym
+    >>> check_discrete(gym.spaces.Discrete(4), "env.action_space")
+    4
+    >>> check_discrete(gym.spaces.Discrete(3, start=1), "env.action_space")
+    Traceback (most recent call last):
+    ...
+    ValueError: env.action_space must be gymnasium.spaces.Discrete(n) starting at 0, got Discrete(3, start=1)
+    """  # noqa: E501
+    n = getattr(space, "n", None)
+    if n is None or int(getattr(space, "start", 0)) != 0:
+        raise ValueError(
+            f"{name} must be gymnasium.spaces.Discrete(n) starting at 0, got {space!r}"
+        )
+    return int(n)
+
+
+def check_feature_env(env: Any) -> tuple[int, int]:
+    """``(n_features, n_actions)`` of an env whose observations are flat feature
+    vectors (a 1-D ``Box``) and whose actions are ``Discrete(n)`` from 0, as
+    CartPole-v1's: the envs the function-approximation learners take."""
+    space = getattr(env, "observation_space", None)
+    shape = getattr(space, "shape", None)
+    if shape is None or len(shape) != 1:
+        raise ValueError(
+            f"env.observation_space must be a 1-D Box of features, got {space!r}"
+        )
+    return int(shape[0]), check_discrete(
+        getattr(env, "action_space", None), "env.action_space"
+    )

@@ -26,10 +26,12 @@ from dataclasses import dataclass, fields
 from typing import Any, NamedTuple
 
 import numpy as np
+import pandas as pd
 
 from rlbook._validate import (
     check_bool,
     check_choice,
+    check_feature_env,
     check_int,
     check_number,
     check_rng,
@@ -396,22 +398,6 @@ def _fast_step(env: Any) -> tuple[Any, int | None]:
     return env.step, None
 
 
-def _env_sizes(env: Any) -> tuple[int, int]:
-    obs_space = getattr(env, "observation_space", None)
-    act_space = getattr(env, "action_space", None)
-    shape = getattr(obs_space, "shape", None)
-    if shape is None or len(shape) != 1:
-        raise ValueError(
-            f"train_dqn needs a flat Box observation space, got {obs_space!r}"
-        )
-    n = getattr(act_space, "n", None)
-    if n is None or int(getattr(act_space, "start", 0)) != 0:
-        raise ValueError(
-            f"train_dqn needs a Discrete action space from 0, got {act_space!r}"
-        )
-    return int(shape[0]), int(n)
-
-
 def train_dqn(
     env: Any,
     config: DQNConfig | None = None,
@@ -453,13 +439,10 @@ def train_dqn(
     True
     """
     # -- seeding, sizes, networks, buffer
-    config = DQNConfig() if config is None else config
-    if not isinstance(config, DQNConfig):
-        raise ValueError(f"config must be a DQNConfig, got {type(config).__name__}")
-    seed = check_seed(seed)
+    config, seed = _check_config(config), check_seed(seed)
     start = time.perf_counter()
     rng = np.random.default_rng(seed)
-    obs_dim, n_actions = _env_sizes(env)
+    obs_dim, n_actions = check_feature_env(env)
     agent = DQNAgent(obs_dim, n_actions, config, rng=rng)
     buffer = ReplayBuffer(config.buffer_size, obs_dim, rng=rng, dtype=agent.dtype)
     step, time_limit = _fast_step(env)
@@ -495,11 +478,7 @@ def train_dqn(
             loss = float(np.mean(ep_losses)) if ep_losses else float("nan")
             rows.append((ep_return, ep_len, bool(terminated), agent.epsilon, loss))
             reseed = None
-            if (
-                config.early_stop_return is not None
-                and t > config.learning_starts
-                and t - last_check >= config.early_stop_every
-            ):
+            if _check_due(config, t, last_check):
                 k, n_checks, last_check = n_checks, n_checks + 1, t
                 if _greedy_check(agent, env, config, k):
                     stopped = True
@@ -508,10 +487,7 @@ def train_dqn(
             ep_return, ep_len, ep_losses = 0.0, 0, []
             s, _ = env.reset(seed=reseed)
 
-    returns, lengths, ended, epsilons, losses = (
-        (list(c) for c in zip(*rows, strict=True)) if rows else ([],) * 5
-    )
-    history = make_history(returns, lengths, ended, epsilon=epsilons, loss=losses)
+    history = _history(rows)
     history.attrs.update(
         stopped_early=stopped,
         env_steps=int(t),
@@ -520,6 +496,33 @@ def train_dqn(
         wall_s=time.perf_counter() - start,
     )
     return TrainingRun(agent, history)
+
+
+def _check_config(config: Any) -> DQNConfig:
+    """``config``, or the tuned ``DQNConfig()`` when it is None."""
+    config = DQNConfig() if config is None else config
+    if not isinstance(config, DQNConfig):
+        raise ValueError(f"config must be a DQNConfig, got {type(config).__name__}")
+    return config
+
+
+def _history(rows: list[tuple]) -> pd.DataFrame:
+    """The shared history from ``(return, length, terminated, epsilon, loss)``
+    rows, one per episode."""
+    returns, lengths, ended, epsilons, losses = (
+        (list(c) for c in zip(*rows, strict=True)) if rows else ([],) * 5
+    )
+    return make_history(returns, lengths, ended, epsilon=epsilons, loss=losses)
+
+
+def _check_due(config: DQNConfig, t: int, last_check: int) -> bool:
+    """Is an early-stop check due at the end of an episode at env step ``t``?
+    Once learning has started, at most once every ``early_stop_every`` steps."""
+    return (
+        config.early_stop_return is not None
+        and t > config.learning_starts
+        and t - last_check >= config.early_stop_every
+    )
 
 
 def _greedy_check(agent: DQNAgent, env: Any, config: DQNConfig, k: int) -> bool:

@@ -50,6 +50,7 @@ import pandas as pd
 from rlbook._validate import (
     check_bool,
     check_choice,
+    check_feature_env,
     check_int,
     check_number,
     check_rng,
@@ -261,7 +262,62 @@ def _score_weights(probs: np.ndarray, actions: np.ndarray, weights: Any) -> np.n
     return dz * w[:, None]
 
 
-class LinearSoftmaxPolicy:
+class _SoftmaxPolicy:
+    """What both softmax policies share: ``pi(a | x) = softmax(z(x))_a``.
+
+    A subclass sets ``n_features``, ``n_actions`` and ``params`` and defines the
+    logits' forward pass, ``_forward(X) -> (Z, cache)`` for a batch ``X``, and
+    its backward pass, ``_backward(dZ, cache) -> grads`` keyed like ``params``.
+    """
+
+    n_features: int
+    n_actions: int
+    params: dict[str, np.ndarray]
+
+    def _forward(self, X: np.ndarray) -> tuple[np.ndarray, Any]:
+        raise NotImplementedError
+
+    def _backward(self, dz: np.ndarray, cache: Any) -> dict[str, np.ndarray]:
+        raise NotImplementedError
+
+    def _batch_logits(self, X: np.ndarray) -> np.ndarray:
+        """The logits of a batch when no backward pass follows."""
+        return self._forward(X)[0]
+
+    def logits(self, x: Any) -> np.ndarray:
+        """The logits ``z(x)``: shape (n_actions,) for one state, (batch,
+        n_actions) for a batch."""
+        X, single = _as_batch(x, self.n_features)
+        z = self._batch_logits(X)
+        return z[0] if single else z
+
+    def probs(self, x: Any) -> np.ndarray:
+        """``pi(. | x)``, the softmax of the logits."""
+        return softmax(self.logits(x))
+
+    def log_prob(self, x: Any, actions: Any) -> np.ndarray | float:
+        """``log pi(a | x)`` (a float for one state, an array for a batch)."""
+        X, single = _as_batch(x, self.n_features)
+        a = _as_actions(actions, X.shape[0], self.n_actions)
+        z = self._batch_logits(X)
+        z = z - z.max(axis=1, keepdims=True)
+        lp = z[np.arange(len(a)), a] - np.log(np.exp(z).sum(axis=1))
+        return float(lp[0]) if single else lp
+
+    def grad_log_prob(
+        self, x: Any, actions: Any, weights: Any = None
+    ) -> dict[str, np.ndarray]:
+        """Gradient of :math:`\\sum_n w_n \\log \\pi(a_n \\mid x_n)` (``w = 1`` by
+        default), keyed like :attr:`params`: the logits' gradient is
+        ``w (E - Pi)``, with ``E`` the one-hot actions and ``Pi`` the
+        probabilities; the backward pass carries it to the parameters."""
+        X, _ = _as_batch(x, self.n_features)
+        a = _as_actions(actions, X.shape[0], self.n_actions)
+        z, cache = self._forward(X)
+        return self._backward(_score_weights(softmax(z), a, weights), cache)
+
+
+class LinearSoftmaxPolicy(_SoftmaxPolicy):
     """Softmax policy with logits linear in the features: ``z = x @ W + b``.
 
     Parameters
@@ -311,38 +367,17 @@ class LinearSoftmaxPolicy:
         a batch."""
         if type(x) is np.ndarray and x.shape == (self.n_features,):
             return x @ self.params["W"] + self.params["b"]  # the acting fast path
-        X, single = _as_batch(x, self.n_features)
-        z = X @ self.params["W"] + self.params["b"]
-        return z[0] if single else z
+        return super().logits(x)
 
-    def probs(self, x: Any) -> np.ndarray:
-        """``pi(. | x)``, the softmax of the logits."""
-        return softmax(self.logits(x))
+    def _forward(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return X @ self.params["W"] + self.params["b"], X
 
-    def log_prob(self, x: Any, actions: Any) -> np.ndarray | float:
-        """``log pi(a | x)`` (a float for one state, an array for a batch)."""
-        X, single = _as_batch(x, self.n_features)
-        a = _as_actions(actions, X.shape[0], self.n_actions)
-        z = X @ self.params["W"] + self.params["b"]
-        z = z - z.max(axis=1, keepdims=True)
-        lp = z[np.arange(len(a)), a] - np.log(np.exp(z).sum(axis=1))
-        return float(lp[0]) if single else lp
-
-    def grad_log_prob(
-        self, x: Any, actions: Any, weights: Any = None
-    ) -> dict[str, np.ndarray]:
-        """Gradient of :math:`\\sum_n w_n \\log \\pi(a_n \\mid x_n)` (``w = 1`` by
-        default): ``dW = X^T [w (E - Pi)]``, ``db = sum_n w_n (e_{a_n} - pi_n)``,
-        with ``E`` the one-hot actions and ``Pi`` the probabilities."""
-        X, _ = _as_batch(x, self.n_features)
-        a = _as_actions(actions, X.shape[0], self.n_actions)
-        dz = _score_weights(
-            softmax(X @ self.params["W"] + self.params["b"]), a, weights
-        )
-        return {"W": X.T @ dz, "b": dz.sum(axis=0)}
+    def _backward(self, dz: np.ndarray, cache: np.ndarray) -> dict[str, np.ndarray]:
+        # dW = X^T [w (E - Pi)], db = sum_n w_n (e_{a_n} - pi_n)
+        return {"W": cache.T @ dz, "b": dz.sum(axis=0)}
 
 
-class MLPSoftmaxPolicy:
+class MLPSoftmaxPolicy(_SoftmaxPolicy):
     """Softmax policy whose logits are the output of an :class:`rlbook.nn.MLP`.
 
     Parameters
@@ -386,34 +421,14 @@ class MLPSoftmaxPolicy:
         )
         self.params = self.net.params
 
-    def logits(self, x: Any) -> np.ndarray:
-        """The network's output: (n_actions,) for one state, (batch, n_actions)
-        for a batch."""
-        X, single = _as_batch(x, self.n_features)
-        z = self.net.predict(X)
-        return z[0] if single else z
+    def _forward(self, X: np.ndarray) -> tuple[np.ndarray, list]:
+        return self.net.forward(X)
 
-    def probs(self, x: Any) -> np.ndarray:
-        return softmax(self.logits(x))
+    def _batch_logits(self, X: np.ndarray) -> np.ndarray:
+        return self.net.predict(X)  # no cache: acting and log-probabilities
 
-    def log_prob(self, x: Any, actions: Any) -> np.ndarray | float:
-        X, single = _as_batch(x, self.n_features)
-        a = _as_actions(actions, X.shape[0], self.n_actions)
-        z = self.net.predict(X)
-        z = z - z.max(axis=1, keepdims=True)
-        lp = z[np.arange(len(a)), a] - np.log(np.exp(z).sum(axis=1))
-        return float(lp[0]) if single else lp
-
-    def grad_log_prob(
-        self, x: Any, actions: Any, weights: Any = None
-    ) -> dict[str, np.ndarray]:
-        """Gradient of :math:`\\sum_n w_n \\log \\pi(a_n \\mid x_n)`: backpropagate
-        ``w (E - Pi)``, its gradient with respect to the logits."""
-        X, _ = _as_batch(x, self.n_features)
-        a = _as_actions(actions, X.shape[0], self.n_actions)
-        z, cache = self.net.forward(X)
-        _, grads = self.net.backward(_score_weights(softmax(z), a, weights), cache)
-        return grads
+    def _backward(self, dz: np.ndarray, cache: list) -> dict[str, np.ndarray]:
+        return self.net.backward(dz, cache)[1]
 
 
 class PolicyGradientAgent:
@@ -660,9 +675,14 @@ CHECK_SEED = 2_000_000_000
 
 class _EpisodeLog:
     """The per-episode record of a training run, turned into the shared history
-    (:func:`rlbook.rollout.make_history`) with this chapter's extra columns."""
+    (:func:`rlbook.rollout.make_history`) with this chapter's extra columns, and
+    the solved checks that may end the run (on a copy of the env, so they do not
+    advance the training env's generator)."""
 
-    def __init__(self) -> None:
+    def __init__(self, cfg: Any, env: Any) -> None:
+        self.cfg = cfg
+        self.check_env = copy.deepcopy(env) if cfg.solve_score is not None else None
+        self.last_check = -cfg.check_every
         self.start = time.perf_counter()
         self.returns: list[float] = []
         self.lengths: list[int] = []
@@ -671,7 +691,21 @@ class _EpisodeLog:
         self.check_return: list[float] = []
         self.time_s: list[float] = []
 
-    def add(self, ret, length, terminated, truncated, check) -> None:
+    def end_episode(self, agent, episode, ret, length, terminated, truncated) -> bool:
+        """Record a finished training episode; True when the solved check that
+        it triggered passed (the run then stops)."""
+        cfg, check, solved = self.cfg, math.nan, False
+        if (
+            self.check_env is not None
+            and ret >= cfg.solve_score
+            and episode - self.last_check >= cfg.check_every
+        ):
+            self.last_check = episode
+            check, solved = _solved_check(agent, self.check_env, cfg)
+        self._add(ret, length, terminated, truncated, check)
+        return solved
+
+    def _add(self, ret, length, terminated, truncated, check) -> None:
         self.returns.append(float(ret))
         self.lengths.append(int(length))
         self.terminated.append(bool(terminated))
@@ -690,28 +724,46 @@ class _EpisodeLog:
         )
 
 
-def _common_checks(cfg: Any) -> None:
-    check_unit(cfg.gamma, "gamma")
-    check_number(cfg.lr, "lr", low=0.0, open_low=True)
-    check_choice(cfg.policy, "policy", ("linear", "mlp"))
-    check_bool(cfg.normalize, "normalize")
-    for name in ("hidden", "critic_hidden"):
-        h = getattr(cfg, name)
-        if not isinstance(h, tuple) or not all(
-            isinstance(n, int) and not isinstance(n, bool) and n >= 1 for n in h
-        ):
-            raise ValueError(f"{name} must be a tuple of positive ints, got {h!r}")
-    check_number(cfg.critic_lr, "critic_lr", low=0.0, open_low=True)
-    check_int(cfg.max_episodes, "max_episodes", low=1)
-    check_int(cfg.max_steps, "max_steps", low=1)
-    if cfg.solve_score is not None:
-        check_number(cfg.solve_score, "solve_score")
-    check_int(cfg.check_episodes, "check_episodes", low=1)
-    check_int(cfg.check_every, "check_every", low=1)
+@dataclass(frozen=True)
+class _PGConfig:
+    """The fields both training functions share (documented in
+    :class:`ReinforceConfig`), checked once."""
+
+    gamma: float = 0.99
+    lr: float = 0.01
+    policy: str = "linear"
+    hidden: tuple[int, ...] = (32,)
+    normalize: bool = True
+    critic_hidden: tuple[int, ...] = (32,)
+    critic_lr: float = 0.01
+    max_episodes: int = 3000
+    max_steps: int = 500_000
+    solve_score: float | None = 475.0
+    check_episodes: int = 50
+    check_every: int = 10
+
+    def __post_init__(self) -> None:
+        check_unit(self.gamma, "gamma")
+        check_number(self.lr, "lr", low=0.0, open_low=True)
+        check_choice(self.policy, "policy", ("linear", "mlp"))
+        check_bool(self.normalize, "normalize")
+        for name in ("hidden", "critic_hidden"):
+            h = getattr(self, name)
+            if not isinstance(h, tuple) or not all(
+                isinstance(n, int) and not isinstance(n, bool) and n >= 1 for n in h
+            ):
+                raise ValueError(f"{name} must be a tuple of positive ints, got {h!r}")
+        check_number(self.critic_lr, "critic_lr", low=0.0, open_low=True)
+        check_int(self.max_episodes, "max_episodes", low=1)
+        check_int(self.max_steps, "max_steps", low=1)
+        if self.solve_score is not None:
+            check_number(self.solve_score, "solve_score")
+        check_int(self.check_episodes, "check_episodes", low=1)
+        check_int(self.check_every, "check_every", low=1)
 
 
 @dataclass(frozen=True)
-class ReinforceConfig:
+class ReinforceConfig(_PGConfig):
     """Settings of :func:`train_reinforce`; the defaults are the tuned ones
     (``benchmarks/bench_pg.py``: CartPole-v1, seeds 0-4).
 
@@ -747,29 +799,17 @@ class ReinforceConfig:
         are not counted in ``step``.
     """
 
-    gamma: float = 0.99
-    lr: float = 0.01
-    policy: str = "linear"
-    hidden: tuple[int, ...] = (32,)
     baseline: str = "none"
-    normalize: bool = True
     mean_decay: float = 0.9
-    critic_hidden: tuple[int, ...] = (32,)
-    critic_lr: float = 0.01
-    max_episodes: int = 3000
-    max_steps: int = 500_000
-    solve_score: float | None = 475.0
-    check_episodes: int = 50
-    check_every: int = 10
 
     def __post_init__(self) -> None:
-        _common_checks(self)
+        super().__post_init__()
         check_choice(self.baseline, "baseline", ("none", "mean", "value"))
         check_unit(self.mean_decay, "mean_decay")
 
 
 @dataclass(frozen=True)
-class ActorCriticConfig:
+class ActorCriticConfig(_PGConfig):
     """Settings of :func:`train_actor_critic`; the defaults are the tuned ones.
 
     Attributes
@@ -791,23 +831,11 @@ class ActorCriticConfig:
         targets ``A_t + V(s_t)`` per update.
     """
 
-    gamma: float = 0.99
     lam: float = 0.95
     n_steps: int | None = None
-    lr: float = 0.01
-    policy: str = "linear"
-    hidden: tuple[int, ...] = (32,)
-    normalize: bool = True
-    critic_hidden: tuple[int, ...] = (32,)
-    critic_lr: float = 0.01
-    max_episodes: int = 3000
-    max_steps: int = 500_000
-    solve_score: float | None = 475.0
-    check_episodes: int = 50
-    check_every: int = 10
 
     def __post_init__(self) -> None:
-        _common_checks(self)
+        super().__post_init__()
         check_unit(self.lam, "lam")
         if self.n_steps is not None:
             check_int(self.n_steps, "n_steps", low=1)
@@ -817,8 +845,9 @@ def _config(cls: type, config: Any, overrides: dict[str, Any]) -> Any:
     if config is None:
         config = cls()
     elif not isinstance(config, cls):
+        article = "an" if cls.__name__[0] in "AEIOU" else "a"
         raise ValueError(
-            f"config must be a {cls.__name__}, got {type(config).__name__}"
+            f"config must be {article} {cls.__name__}, got {type(config).__name__}"
         )
     names = {f.name for f in fields(cls)}
     unknown = sorted(set(overrides) - names)
@@ -829,25 +858,20 @@ def _config(cls: type, config: Any, overrides: dict[str, Any]) -> Any:
     return replace(config, **overrides)
 
 
-def _spaces(env: Any) -> tuple[int, int]:
-    obs_space, act_space = env.observation_space, env.action_space
-    shape = getattr(obs_space, "shape", None)
-    if shape is None or len(shape) != 1:
-        raise ValueError(
-            f"env.observation_space must be a 1-D Box of features, got {obs_space!r}"
-        )
-    n = getattr(act_space, "n", None)
-    if n is None or getattr(act_space, "start", 0) != 0:
-        raise ValueError(
-            f"env.action_space must be Discrete(n) starting at 0, got {act_space!r}"
-        )
-    return int(shape[0]), int(n)
-
-
-def _make_policy(cfg: Any, n_features: int, n_actions: int, rng) -> Any:
+def _start(cfg: Any, env: Any, seed: Any) -> tuple:
+    """What both training functions start from: the checked ``seed``, the
+    generator ``rng`` it seeds, the number of features, the policy (its initial
+    weights drawn from ``rng``), the agent acting with it (its draws continue
+    ``rng``) and the policy's Adam optimiser."""
+    seed = check_seed(seed)
+    n_features, n_actions = check_feature_env(env)
+    rng = np.random.default_rng(seed)
     if cfg.policy == "linear":
-        return LinearSoftmaxPolicy(n_features, n_actions)
-    return MLPSoftmaxPolicy(n_features, n_actions, hidden=cfg.hidden, rng=rng)
+        policy = LinearSoftmaxPolicy(n_features, n_actions)
+    else:
+        policy = MLPSoftmaxPolicy(n_features, n_actions, hidden=cfg.hidden, rng=rng)
+    agent = PolicyGradientAgent(policy, seed=rng)
+    return seed, rng, n_features, policy, agent, Adam(policy.params, lr=cfg.lr)
 
 
 def _make_critic(cfg: Any, n_features: int, rng) -> Any:
@@ -872,6 +896,21 @@ def _fit_critic(critic: Any, opt: Any, X: np.ndarray, targets: np.ndarray) -> fl
 def _ascent_step(opt: Any, grads: dict[str, np.ndarray]) -> None:
     """Gradient *ascent* with an optimiser that minimises: step on ``-grad``."""
     opt.step({k: -g for k, g in grads.items()})
+
+
+def _play(agent: Any, env: Any, obs: Any, max_steps: float = math.inf) -> tuple:
+    """Act with ``a ~ pi(.|s)`` from ``obs`` until the episode ends or after
+    ``max_steps`` steps; returns ``states, actions, rewards`` (lists), the
+    last observation and the episode's ``terminated, truncated`` flags."""
+    states, actions, rewards = [], [], []
+    terminated = truncated = False
+    while not (terminated or truncated) and len(rewards) < max_steps:
+        a = agent.choose_action(obs)
+        states.append(obs)
+        actions.append(a)
+        obs, r, terminated, truncated, _ = env.step(a)
+        rewards.append(float(r))
+    return states, actions, rewards, obs, terminated, truncated
 
 
 def _standardize(w: np.ndarray) -> np.ndarray:
@@ -949,32 +988,18 @@ def train_reinforce(
     [[0, 14, 14], [1, 38, 24], [2, 64, 26]]
     """
     cfg = _config(ReinforceConfig, config, overrides)
-    seed = check_seed(seed)
-
-    n_features, n_actions = _spaces(env)
-    rng = np.random.default_rng(seed)
-    policy = _make_policy(cfg, n_features, n_actions, rng)
-    agent = PolicyGradientAgent(policy, seed=rng)
-    opt = Adam(policy.params, lr=cfg.lr)
+    seed, rng, n_features, policy, agent, opt = _start(cfg, env, seed)
     if cfg.baseline == "value":
         critic, critic_opt = _make_critic(cfg, n_features, rng)
     mean_baseline = 0.0
-    check_env = copy.deepcopy(env) if cfg.solve_score is not None else None
-    log = _EpisodeLog()
-    steps, last_check = 0, -cfg.check_every
+    log = _EpisodeLog(cfg, env)
+    steps = 0
 
     obs, _ = env.reset(seed=seed)
     for episode in range(cfg.max_episodes):
         if episode > 0:
             obs, _ = env.reset()
-        states, actions, rewards = [], [], []
-        terminated = truncated = False
-        while not (terminated or truncated):
-            a = agent.choose_action(obs)
-            states.append(obs)
-            actions.append(a)
-            obs, r, terminated, truncated, _ = env.step(a)
-            rewards.append(float(r))
+        states, actions, rewards, obs, terminated, truncated = _play(agent, env, obs)
         X = np.asarray(states, dtype=float)
         G = returns_to_go(rewards, cfg.gamma)
         if cfg.baseline == "value":
@@ -996,15 +1021,9 @@ def train_reinforce(
 
         steps += len(rewards)
         ret = float(sum(rewards))
-        check, solved = math.nan, False
-        if (
-            check_env is not None
-            and ret >= cfg.solve_score
-            and episode - last_check >= cfg.check_every
-        ):
-            last_check = episode
-            check, solved = _solved_check(agent, check_env, cfg)
-        log.add(ret, len(rewards), terminated, truncated, check)
+        solved = log.end_episode(
+            agent, episode, ret, len(rewards), terminated, truncated
+        )
         if solved or steps >= cfg.max_steps:
             break
     return TrainingRun(agent, log.history())
@@ -1043,30 +1062,18 @@ def train_actor_critic(
     True
     """
     cfg = _config(ActorCriticConfig, config, overrides)
-    seed = check_seed(seed)
-
-    n_features, n_actions = _spaces(env)
-    rng = np.random.default_rng(seed)
-    policy = _make_policy(cfg, n_features, n_actions, rng)
-    agent = PolicyGradientAgent(policy, seed=rng)
-    opt = Adam(policy.params, lr=cfg.lr)
+    seed, rng, n_features, policy, agent, opt = _start(cfg, env, seed)
     critic, critic_opt = _make_critic(cfg, n_features, rng)
     segment = math.inf if cfg.n_steps is None else cfg.n_steps
-    check_env = copy.deepcopy(env) if cfg.solve_score is not None else None
-    log = _EpisodeLog()
-    steps, last_check = 0, -cfg.check_every
+    log = _EpisodeLog(cfg, env)
+    steps = 0
 
     obs, _ = env.reset(seed=seed)
     episode, ep_return, ep_length = 0, 0.0, 0
     while episode < cfg.max_episodes:
-        states, actions, rewards = [], [], []
-        terminated = truncated = False
-        while not (terminated or truncated) and len(rewards) < segment:
-            a = agent.choose_action(obs)
-            states.append(obs)
-            actions.append(a)
-            obs, r, terminated, truncated, _ = env.step(a)
-            rewards.append(float(r))
+        states, actions, rewards, obs, terminated, truncated = _play(
+            agent, env, obs, segment
+        )
         X = np.asarray(states + [obs], dtype=float)
         V = critic.predict(X)[:, 0]
         V_next = V[1:].copy()
@@ -1084,15 +1091,9 @@ def train_actor_critic(
             if steps >= cfg.max_steps:
                 break
             continue
-        check, solved = math.nan, False
-        if (
-            check_env is not None
-            and ep_return >= cfg.solve_score
-            and episode - last_check >= cfg.check_every
-        ):
-            last_check = episode
-            check, solved = _solved_check(agent, check_env, cfg)
-        log.add(ep_return, ep_length, terminated, truncated, check)
+        solved = log.end_episode(
+            agent, episode, ep_return, ep_length, terminated, truncated
+        )
         if solved or steps >= cfg.max_steps:
             break
         episode += 1

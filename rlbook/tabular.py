@@ -50,6 +50,7 @@ import numpy as np
 from rlbook._validate import (
     check_bool,
     check_choice,
+    check_discrete,
     check_index,
     check_int,
     check_seed,
@@ -86,6 +87,20 @@ __all__ = [
 
 
 # ------------------------------------------------------------------ agents
+def _unit_property(name: str, doc: str, open_low: bool = False) -> property:
+    """A property stored in ``_<name>`` whose setter accepts only a number in
+    [0, 1] (``(0, 1]`` with ``open_low``), with an error naming ``name``."""
+    attr = "_" + name
+
+    def get(self: Any) -> float:
+        return getattr(self, attr)
+
+    def set_(self: Any, value: float) -> None:
+        setattr(self, attr, check_unit(value, name, open_low=open_low))
+
+    return property(get, set_, doc=doc)
+
+
 class _TabularAgent:
     """Shared state and action selection of the tabular TD agents."""
 
@@ -111,32 +126,9 @@ class _TabularAgent:
         self._uniform = UniformStream(self.rng)
 
     # validated hyperparameters (a schedule may change epsilon between episodes)
-    @property
-    def alpha(self) -> float:
-        """Step size α in (0, 1]."""
-        return self._alpha
-
-    @alpha.setter
-    def alpha(self, value: float) -> None:
-        self._alpha = check_unit(value, "alpha", open_low=True)
-
-    @property
-    def gamma(self) -> float:
-        """Discount factor γ in [0, 1]."""
-        return self._gamma
-
-    @gamma.setter
-    def gamma(self, value: float) -> None:
-        self._gamma = check_unit(value, "gamma")
-
-    @property
-    def epsilon(self) -> float:
-        """Exploration probability ε in [0, 1]."""
-        return self._epsilon
-
-    @epsilon.setter
-    def epsilon(self, value: float) -> None:
-        self._epsilon = check_unit(value, "epsilon")
+    alpha = _unit_property("alpha", "Step size α in (0, 1].", open_low=True)
+    gamma = _unit_property("gamma", "Discount factor γ in [0, 1].")
+    epsilon = _unit_property("epsilon", "Exploration probability ε in [0, 1].")
 
     def __repr__(self) -> str:
         return (
@@ -186,6 +178,27 @@ class _TabularAgent:
         if not math.isfinite(r):
             raise ValueError(f"reward must be finite, got {r}")
         return s, a, r, s2
+
+    def update(
+        self,
+        state: int,
+        action: int,
+        reward: float,
+        next_state: int,
+        done: bool = False,
+    ) -> float:
+        """Apply the agent's update (its class docstring gives the target) for one
+        transition; returns the TD error :math:`y - Q(s, a)` before the step.
+
+        ``done`` is Gymnasium's ``terminated`` (not ``truncated``): when True the
+        target is ``reward`` alone.
+        """
+        s, a, r, s2 = self._check_transition(state, action, reward, next_state)
+        return self._learn(s, a, r, s2, check_bool(done, "done"))
+
+    def _learn(self, s: int, a: int, r: float, s2: int, done: bool) -> float:
+        """The update itself, on checked arguments; returns the TD error."""
+        raise NotImplementedError
 
     def _apply(self, s: int, a: int, target: float) -> float:
         """``Q[s, a] += alpha * (target - Q[s, a])``; returns the TD error."""
@@ -243,23 +256,6 @@ class QLearningAgent(_TabularAgent):
     >>> float(agent.q_table[3, 0])
     0.1
     """
-
-    def update(
-        self,
-        state: int,
-        action: int,
-        reward: float,
-        next_state: int,
-        done: bool = False,
-    ) -> float:
-        """Apply the Q-learning update for one transition; returns the TD error
-        :math:`y - Q(s, a)` before the step.
-
-        ``done`` is Gymnasium's ``terminated`` (not ``truncated``): when True the
-        target is ``reward`` alone.
-        """
-        s, a, r, s2 = self._check_transition(state, action, reward, next_state)
-        return self._learn(s, a, r, s2, check_bool(done, "done"))
 
     def _learn(self, s: int, a: int, r: float, s2: int, done: bool) -> float:
         target = r if done else r + self._gamma * max(self.q_table[s2].tolist())
@@ -332,18 +328,6 @@ class ExpectedSarsaAgent(_TabularAgent):
     1.5
     """
 
-    def update(
-        self,
-        state: int,
-        action: int,
-        reward: float,
-        next_state: int,
-        done: bool = False,
-    ) -> float:
-        """Apply the Expected SARSA update; returns the TD error."""
-        s, a, r, s2 = self._check_transition(state, action, reward, next_state)
-        return self._learn(s, a, r, s2, check_bool(done, "done"))
-
     def _learn(self, s: int, a: int, r: float, s2: int, done: bool) -> float:
         if done:
             return self._apply(s, a, r)
@@ -389,20 +373,9 @@ class DoubleQLearningAgent(_TabularAgent):
         self.q1 = np.zeros_like(self.q_table)
         self.q2 = np.zeros_like(self.q_table)
 
-    def update(
-        self,
-        state: int,
-        action: int,
-        reward: float,
-        next_state: int,
-        done: bool = False,
-    ) -> float:
-        """Apply the Double Q-learning update to one of the two tables (a coin
-        flip from the agent's generator); returns that table's TD error."""
-        s, a, r, s2 = self._check_transition(state, action, reward, next_state)
-        return self._learn(s, a, r, s2, check_bool(done, "done"))
-
     def _learn(self, s: int, a: int, r: float, s2: int, done: bool) -> float:
+        # a coin flip from the agent's generator picks the table to change; the
+        # TD error returned is that table's
         learner, critic = (self.q1, self.q2)
         if self._uniform() < 0.5:
             learner, critic = critic, learner
@@ -502,16 +475,6 @@ class FastToyTextEnv(gym.Env):
 
 
 # -------------------------------------------------------------- training
-def _discrete_size(space: Any, name: str) -> int:
-    n = getattr(space, "n", None)
-    if n is None or getattr(space, "start", 0) != 0:
-        raise ValueError(
-            f"env.{name} must be gymnasium.spaces.Discrete(n) starting at 0, "
-            f"got {space!r}"
-        )
-    return int(n)
-
-
 def _make_agent(env: Any, agent: Any, seed: int) -> _TabularAgent:
     """The agent to train: ``agent`` itself or ``agent(seed)``, checked against the
     environment's spaces."""
@@ -523,8 +486,8 @@ def _make_agent(env: Any, agent: Any, seed: int) -> _TabularAgent:
             f"DoubleQLearningAgent (or a factory seed -> agent), "
             f"got {type(agent).__name__}"
         )
-    n_states = _discrete_size(env.observation_space, "observation_space")
-    n_actions = _discrete_size(env.action_space, "action_space")
+    n_states = check_discrete(env.observation_space, "env.observation_space")
+    n_actions = check_discrete(env.action_space, "env.action_space")
     if (n_states, n_actions) != (agent.n_states, agent.n_actions):
         raise ValueError(
             f"env has {n_states} states and {n_actions} actions but the agent's "

@@ -373,9 +373,11 @@ def test_train_errors():
         train_dqn(env, FAST, seed=-1)
     with pytest.raises(ValueError, match="seed must be an int >= 0"):
         train_dqn(env, FAST, seed=1.5)
-    with pytest.raises(ValueError, match="flat Box observation space"):
+    with pytest.raises(ValueError, match="observation_space must be a 1-D Box"):
         train_dqn(gym.make("FrozenLake-v1"), FAST)
-    with pytest.raises(ValueError, match="Discrete action space"):
+    with pytest.raises(
+        ValueError, match="action_space must be gymnasium.spaces.Discrete"
+    ):
         train_dqn(gym.make("Pendulum-v1"), FAST)
 
 

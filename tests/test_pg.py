@@ -318,7 +318,7 @@ def test_training_stops_when_solved():
         (lambda: train_reinforce(gym.make("CartPole-v1"), seed=-1), "seed must be"),
         (
             lambda: train_actor_critic(gym.make("CartPole-v1"), ReinforceConfig()),
-            "config must be a ActorCriticConfig",
+            "config must be an ActorCriticConfig",
         ),
         (
             lambda: train_reinforce(gym.make("FrozenLake-v1")),

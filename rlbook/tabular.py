@@ -753,7 +753,8 @@ def maximization_bias(
         best_b = np.argmax(qb[i, rows], axis=1)
         boot = np.where(a == 1, qb[j, rows, best_b], 0.0)  # RIGHT: terminal
         qa[i, rows, a] += alpha * (boot - qa[i, rows, a])
-        went = rows[a == 1]  # B's update, for the runs that went there
-        ib = i[went]
+        went = rows[a == 1]  # B's update, for the runs that went there: in
+        # Double Q-learning it flips a coin of its own, as every update does
+        ib = (rng.random(went.size) < 0.5).astype(int) if double else i[went]
         qb[ib, went, b[went]] += alpha * (r[went] - qb[ib, went, b[went]])
     return left

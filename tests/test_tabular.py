@@ -714,6 +714,45 @@ def test_double_q_removes_the_maximization_bias():
     assert dq[-30:].mean() < 0.12
 
 
+def _maximization_bias_step_by_step(double, runs, episodes, seed):
+    """Example 6.7 one run and one update at a time, each update flipping its own
+    coin (the reference the batched maximization_bias is checked against)."""
+    rng = np.random.default_rng(seed)
+    left = np.zeros((runs, episodes))
+
+    def act(q):
+        if rng.random() < 0.1:
+            return int(rng.integers(len(q)))
+        return int(rng.choice(np.flatnonzero(q == q.max())))
+
+    for run in range(runs):
+        tables = [(np.zeros(2), np.zeros(10)) for _ in range(2 if double else 1)]
+        for ep in range(episodes):
+            a = act(sum(t[0] for t in tables))
+            left[run, ep] = a == 1
+            k = int(rng.random() < 0.5) if double else 0
+            qa, qb = tables[k]
+            value_b = tables[1 - k][1] if double else qb  # values argmax qb
+            boot = value_b[int(np.argmax(qb))] if a == 1 else 0.0
+            qa[a] += 0.1 * (boot - qa[a])
+            if a == 1:
+                b = act(sum(t[1] for t in tables))
+                r = rng.normal(-0.1, 1.0)
+                qb = tables[int(rng.random() < 0.5) if double else 0][1]
+                qb[b] += 0.1 * (r - qb[b])
+    return left
+
+
+@pytest.mark.parametrize("double", [False, True])
+def test_maximization_bias_agrees_with_a_step_by_step_run(double):
+    """The batched runs give the % LEFT curve of one run at a time, within the
+    sampling error (1000 runs each: a window's mean has s.e. below 0.01)."""
+    batch = maximization_bias(double, episodes=40, runs=1000, seed=0).mean(axis=0)
+    ref = _maximization_bias_step_by_step(double, 1000, 40, seed=1).mean(axis=0)
+    for lo, hi in [(0, 5), (5, 15), (15, 25), (25, 40)]:
+        assert abs(batch[lo:hi].mean() - ref[lo:hi].mean()) < 0.04, (lo, hi)
+
+
 def test_maximization_bias_errors():
     with pytest.raises(ValueError, match=r"double must be a bool"):
         maximization_bias(1)

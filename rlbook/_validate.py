@@ -29,6 +29,7 @@ __all__ = [
     "check_rng",
     "check_seed",
     "check_unit",
+    "check_widths",
 ]
 
 
@@ -255,6 +256,23 @@ def check_array(
         where = f"[{', '.join(map(str, bad))}]" if bad else ""
         raise ValueError(f"{name} must be finite, got {name}{where} = {arr[bad]}")
     return arr
+
+
+def check_widths(value: Any, name: str, *, allow_empty: bool = False) -> tuple:
+    """A tuple of layer widths, each an integer >= 1 (``()``, no hidden layer,
+    only with ``allow_empty``).
+
+    >>> check_widths((64, 64), "hidden")
+    (64, 64)
+    >>> check_widths([64], "hidden")
+    Traceback (most recent call last):
+    ...
+    ValueError: hidden must be a non-empty tuple of widths, got [64]
+    """
+    what = "a tuple of widths" if allow_empty else "a non-empty tuple of widths"
+    if not isinstance(value, tuple) or not (value or allow_empty):
+        raise ValueError(f"{name} must be {what}, got {value!r}")
+    return tuple(check_int(w, f"{name}[{i}]", low=1) for i, w in enumerate(value))
 
 
 def check_discrete(space: Any, name: str) -> int:

@@ -37,6 +37,7 @@ from rlbook._validate import (
     check_rng,
     check_seed,
     check_unit,
+    check_widths,
 )
 from rlbook.exploration import LinearSchedule, UniformStream, select_epsilon_greedy
 from rlbook.nn import MLP, Adam, clip_grad_norm, huber_loss, mse_loss
@@ -237,12 +238,7 @@ class DQNConfig:
 
     def __post_init__(self) -> None:
         check_int(self.total_steps, "total_steps", low=1)
-        if not isinstance(self.hidden, tuple) or not self.hidden:
-            raise ValueError(
-                f"hidden must be a non-empty tuple of widths, got {self.hidden!r}"
-            )
-        for i, h in enumerate(self.hidden):
-            check_int(h, f"hidden[{i}]", low=1)
+        check_widths(self.hidden, "hidden")
         check_choice(self.dtype, "dtype", ("float32", "float64"))
         check_number(self.lr, "lr", low=0, open_low=True)
         if self.max_grad_norm is not None:

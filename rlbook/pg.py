@@ -56,6 +56,7 @@ from rlbook._validate import (
     check_rng,
     check_seed,
     check_unit,
+    check_widths,
 )
 from rlbook.nn import MLP, Adam, mse_loss
 from rlbook.rollout import TrainingRun, make_history, run_episode
@@ -747,12 +748,8 @@ class _PGConfig:
         check_number(self.lr, "lr", low=0.0, open_low=True)
         check_choice(self.policy, "policy", ("linear", "mlp"))
         check_bool(self.normalize, "normalize")
-        for name in ("hidden", "critic_hidden"):
-            h = getattr(self, name)
-            if not isinstance(h, tuple) or not all(
-                isinstance(n, int) and not isinstance(n, bool) and n >= 1 for n in h
-            ):
-                raise ValueError(f"{name} must be a tuple of positive ints, got {h!r}")
+        check_widths(self.hidden, "hidden", allow_empty=True)
+        check_widths(self.critic_hidden, "critic_hidden", allow_empty=True)
         check_number(self.critic_lr, "critic_lr", low=0.0, open_low=True)
         check_int(self.max_episodes, "max_episodes", low=1)
         check_int(self.max_steps, "max_steps", low=1)

@@ -1,5 +1,6 @@
 """The shared validators: one rule for bools, NaN and infinity, named messages."""
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -7,12 +8,15 @@ from rlbook._validate import (
     check_array,
     check_bool,
     check_choice,
+    check_discrete,
+    check_feature_env,
     check_index,
     check_int,
     check_number,
     check_rng,
     check_seed,
     check_unit,
+    check_widths,
 )
 
 
@@ -116,3 +120,36 @@ def test_check_choice():
 def test_check_array_errors(value, kwargs, match):
     with pytest.raises(ValueError, match=match):
         check_array(value, "V", **kwargs)
+
+
+@pytest.mark.parametrize(
+    ("value", "allow_empty", "match"),
+    [
+        ([32], False, r"hidden must be a non-empty tuple of widths, got \[32\]"),
+        ((), False, "hidden must be a non-empty tuple"),
+        ((32, 0), True, r"hidden\[1\] must be an integer >= 1, got 0"),
+        ((True,), True, r"hidden\[0\] must be an integer >= 1, got True"),
+        ((8.0,), True, r"hidden\[0\] must be an integer"),
+    ],
+)
+def test_check_widths_errors(value, allow_empty, match):
+    with pytest.raises(ValueError, match=match):
+        check_widths(value, "hidden", allow_empty=allow_empty)
+
+
+def test_check_widths_accepts():
+    assert check_widths((np.int64(3), 4), "hidden") == (3, 4)
+    assert check_widths((), "hidden", allow_empty=True) == ()
+
+
+def test_env_space_checks():
+    assert check_feature_env(gym.make("CartPole-v1")) == (4, 2)
+    assert check_discrete(gym.spaces.Discrete(5), "space") == 5
+    with pytest.raises(ValueError, match="observation_space must be a 1-D Box"):
+        check_feature_env(gym.make("FrozenLake-v1"))
+    with pytest.raises(ValueError, match="action_space must be gymnasium.spaces.Disc"):
+        check_feature_env(gym.make("Pendulum-v1"))
+    with pytest.raises(ValueError, match="space must be gymnasium.spaces.Discrete"):
+        check_discrete(gym.spaces.Discrete(3, start=1), "space")
+    with pytest.raises(ValueError, match="space must be gymnasium.spaces.Discrete"):
+        check_discrete(None, "space")

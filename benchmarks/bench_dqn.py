@@ -14,7 +14,8 @@ takes about 25 ms (the script prints that figure; scale by it elsewhere). The go
 ``--peer sb3`` also trains Stable-Baselines3's DQN with the rl-baselines3-zoo
 settings for CartPole-v1 on the same seeds, in the same run, evaluated the same
 way, and prints the ratios. It is not a dependency of the course; install it with
-``pip install stable-baselines3`` (it pulls in PyTorch).
+``pip install stable-baselines3`` (it pulls in PyTorch: on a machine without a
+GPU, install a CPU build of torch first). ``--threads`` needs ``threadpoolctl``.
 
 Run from the repository root::
 
@@ -91,8 +92,12 @@ class _SB3Agent:
         return int(action)
 
 
-def run_sb3(seed: int) -> dict:
+def run_sb3(seed: int, threads: int | None = None) -> dict:
+    import torch
     from stable_baselines3 import DQN
+
+    if threads is not None:  # threadpoolctl bounds BLAS, not torch's own threads
+        torch.set_num_threads(threads)
 
     env = gym.make("CartPole-v1")
     start = time.perf_counter()
@@ -132,7 +137,10 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", default="0-4")
     p.add_argument(
-        "--threads", type=int, default=None, help="limit BLAS threads (threadpoolctl)"
+        "--threads",
+        type=int,
+        default=None,
+        help="limit BLAS threads (threadpoolctl) and the peer's torch threads",
     )
     p.add_argument("--peer", choices=["sb3"], default=None)
     args = p.parse_args()
@@ -140,8 +148,10 @@ def main() -> None:
 
     limiter = None
     if args.threads is not None:
-        from threadpoolctl import threadpool_limits
-
+        try:
+            from threadpoolctl import threadpool_limits
+        except ImportError:
+            p.error("--threads needs threadpoolctl (pip install threadpoolctl)")
         limiter = threadpool_limits(args.threads)
     print(calibration_line())
     print(f"BLAS threads: {'default' if args.threads is None else args.threads}")
@@ -152,11 +162,12 @@ def main() -> None:
             import stable_baselines3  # noqa: F401
         except ImportError:
             print(
-                "\n--peer sb3: stable-baselines3 is not installed "
-                "(pip install stable-baselines3)"
+                "\n--peer sb3: stable-baselines3 is not installed (pip install "
+                "stable-baselines3, after a CPU build of torch on a machine "
+                "without a GPU)"
             )
         else:
-            peer = {s: run_sb3(s) for s in seeds}
+            peer = {s: run_sb3(s, args.threads) for s in seeds}
             report(f"Stable-Baselines3 DQN, zoo settings, {SB3_STEPS} steps", peer)
             ratio = statistics.median(r["wall"] for r in peer.values()) / (
                 statistics.median(r["wall"] for r in ours.values())

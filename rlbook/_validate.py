@@ -12,6 +12,7 @@ callers write ``n = check_int(n, "n", low=1)`` and use the result.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -21,6 +22,7 @@ __all__ = [
     "check_array",
     "check_bool",
     "check_choice",
+    "check_config",
     "check_discrete",
     "check_feature_env",
     "check_index",
@@ -256,6 +258,45 @@ def check_array(
         where = f"[{', '.join(map(str, bad))}]" if bad else ""
         raise ValueError(f"{name} must be finite, got {name}{where} = {arr[bad]}")
     return arr
+
+
+def check_config(
+    config: Any,
+    cls: type,
+    overrides: dict[str, Any] | None = None,
+    *,
+    what: str | None = None,
+) -> Any:
+    """The settings to use: ``config``, an instance of the dataclass ``cls``
+    (None: its defaults), with the fields in ``overrides`` replaced.
+
+    ``what`` names an override in the error for an unknown one (default: "<cls>
+    field").
+
+    >>> from rlbook.exploration import LinearSchedule
+    >>> check_config(LinearSchedule(1.0, 0.1, 10), LinearSchedule, {"steps": 5})
+    LinearSchedule(start=1.0, end=0.1, steps=5)
+    >>> check_config(None, LinearSchedule, {"stop": 5})
+    Traceback (most recent call last):
+    ...
+    ValueError: unknown LinearSchedule field(s) stop; known: start, end, steps
+    """
+    overrides = {} if overrides is None else dict(overrides)
+    if config is not None and not isinstance(config, cls):
+        article = "an" if cls.__name__[0] in "AEIOU" else "a"
+        raise ValueError(
+            f"config must be {article} {cls.__name__}, got {type(config).__name__}"
+        )
+    names = [f.name for f in dataclasses.fields(cls)]
+    unknown = sorted(set(overrides) - set(names))
+    if unknown:
+        raise ValueError(
+            f"unknown {what or cls.__name__ + ' field'}(s) {', '.join(unknown)}; "
+            f"known: {', '.join(names)}"
+        )
+    if config is None:
+        return cls(**overrides)
+    return dataclasses.replace(config, **overrides) if overrides else config
 
 
 def check_widths(value: Any, name: str, *, allow_empty: bool = False) -> tuple:

@@ -31,6 +31,7 @@ import pandas as pd
 from rlbook._validate import (
     check_bool,
     check_choice,
+    check_config,
     check_feature_env,
     check_int,
     check_number,
@@ -301,9 +302,7 @@ class DQNAgent:
         *,
         rng: np.random.Generator,
     ) -> None:
-        self.config = config = DQNConfig() if config is None else config
-        if not isinstance(config, DQNConfig):
-            raise ValueError(f"config must be a DQNConfig, got {type(config).__name__}")
+        self.config = config = check_config(config, DQNConfig)
         self.obs_dim = check_int(obs_dim, "obs_dim", low=1)
         self.n_actions = check_int(n_actions, "n_actions", low=1)
         self.rng = check_rng(rng)
@@ -435,7 +434,7 @@ def train_dqn(
     True
     """
     # -- seeding, sizes, networks, buffer
-    config, seed = _check_config(config), check_seed(seed)
+    config, seed = check_config(config, DQNConfig), check_seed(seed)
     start = time.perf_counter()
     rng = np.random.default_rng(seed)
     obs_dim, n_actions = check_feature_env(env)
@@ -492,14 +491,6 @@ def train_dqn(
         wall_s=time.perf_counter() - start,
     )
     return TrainingRun(agent, history)
-
-
-def _check_config(config: Any) -> DQNConfig:
-    """``config``, or the tuned ``DQNConfig()`` when it is None."""
-    config = DQNConfig() if config is None else config
-    if not isinstance(config, DQNConfig):
-        raise ValueError(f"config must be a DQNConfig, got {type(config).__name__}")
-    return config
 
 
 def _history(rows: list[tuple]) -> pd.DataFrame:

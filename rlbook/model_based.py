@@ -35,7 +35,6 @@ stopping rule.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -44,6 +43,7 @@ import numpy as np
 
 from rlbook._validate import (
     check_array,
+    check_config,
     check_index,
     check_int,
     check_number,
@@ -164,17 +164,6 @@ class CS229Config:
                     f"{name} must be a {kind.__name__}, got "
                     f"{type(getattr(self, name)).__name__}"
                 )
-
-
-def _config(params: dict[str, Any]) -> CS229Config:
-    names = [f.name for f in dataclasses.fields(CS229Config)]
-    unknown = sorted(set(params) - set(names))
-    if unknown:
-        raise ValueError(
-            f"unknown parameter(s) {', '.join(unknown)}; expected some of "
-            f"{', '.join(names)}"
-        )
-    return CS229Config(**params)
 
 
 @dataclass(frozen=True, eq=False)
@@ -672,7 +661,7 @@ def cs229_main_loop(
         function that cannot take them.
     """
     seed = check_seed(seed)
-    cfg = _config(params)
+    cfg = check_config(None, CS229Config, params, what="parameter")
     default = CS229Config()
     for name, fn, ours in [
         ("initial_value_scale", initialize, initialize_mdp_data),
@@ -819,7 +808,7 @@ def run_cs229(seed: int = 0, **params: Any) -> CS229Result:
     (True, True, 0)
     """
     seed = check_seed(seed)
-    cfg = _config(params)
+    cfg = check_config(None, CS229Config, params, what="parameter")
     rng = np.random.default_rng(seed)
     fast = _Fast(cfg, rng)
     return _learn(

@@ -41,7 +41,7 @@ from __future__ import annotations
 import copy
 import math
 import time
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -50,6 +50,7 @@ import pandas as pd
 from rlbook._validate import (
     check_bool,
     check_choice,
+    check_config,
     check_feature_env,
     check_int,
     check_number,
@@ -838,23 +839,6 @@ class ActorCriticConfig(_PGConfig):
             check_int(self.n_steps, "n_steps", low=1)
 
 
-def _config(cls: type, config: Any, overrides: dict[str, Any]) -> Any:
-    if config is None:
-        config = cls()
-    elif not isinstance(config, cls):
-        article = "an" if cls.__name__[0] in "AEIOU" else "a"
-        raise ValueError(
-            f"config must be {article} {cls.__name__}, got {type(config).__name__}"
-        )
-    names = {f.name for f in fields(cls)}
-    unknown = sorted(set(overrides) - names)
-    if unknown:
-        raise ValueError(
-            f"unknown {cls.__name__} field(s) {unknown}; known: {sorted(names)}"
-        )
-    return replace(config, **overrides)
-
-
 def _start(cfg: Any, env: Any, seed: Any) -> tuple:
     """What both training functions start from: the checked ``seed``, the
     generator ``rng`` it seeds, the number of features, the policy (its initial
@@ -984,7 +968,7 @@ def train_reinforce(
     >>> run.history[["episode", "step", "length"]].values.tolist()
     [[0, 14, 14], [1, 38, 24], [2, 64, 26]]
     """
-    cfg = _config(ReinforceConfig, config, overrides)
+    cfg = check_config(config, ReinforceConfig, overrides)
     seed, rng, n_features, policy, agent, opt = _start(cfg, env, seed)
     if cfg.baseline == "value":
         critic, critic_opt = _make_critic(cfg, n_features, rng)
@@ -1058,7 +1042,7 @@ def train_actor_critic(
     >>> run.history["step"].tolist() == run.history["length"].cumsum().tolist()
     True
     """
-    cfg = _config(ActorCriticConfig, config, overrides)
+    cfg = check_config(config, ActorCriticConfig, overrides)
     seed, rng, n_features, policy, agent, opt = _start(cfg, env, seed)
     critic, critic_opt = _make_critic(cfg, n_features, rng)
     segment = math.inf if cfg.n_steps is None else cfg.n_steps

@@ -21,6 +21,7 @@ from rlbook.pg import (
     train_actor_critic,
     train_reinforce,
 )
+from rlbook.rollout import HISTORY_COLUMNS
 
 
 def _fd_grad(f, params, eps=1e-6):
@@ -346,15 +347,7 @@ def test_pg_experiment_writes_both_files(tmp_path, capsys):
     summary = pd.read_csv(tmp_path / "pg_summary.csv")
     curves = pd.read_csv(tmp_path / "pg_curves.csv")
     assert tuple(summary.columns) == SUMMARY_COLUMNS
-    assert list(curves.columns[:7]) == [
-        "variant",
-        "seed",
-        "episode",
-        "step",
-        "return",
-        "length",
-        "terminated",
-    ]
+    assert tuple(curves.columns[:7]) == ("variant", "seed", *HISTORY_COLUMNS)
     assert summary["env_steps"].iloc[0] == curves["step"].iloc[-1]
     assert summary["episodes"].iloc[0] == len(curves)
 

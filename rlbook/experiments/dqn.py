@@ -31,9 +31,9 @@ import time
 import gymnasium as gym
 import pandas as pd
 
-from rlbook.dqn import EVAL_SEED, DQNConfig, train_dqn
+from rlbook.dqn import EVAL_SEED, EXTRA_COLUMNS, DQNConfig, train_dqn
 from rlbook.experiments import SUMMARY_COLUMNS, Experiment, solved_per_variant
-from rlbook.rollout import evaluate
+from rlbook.rollout import HISTORY_COLUMNS, evaluate
 from rlbook.timing import calibration_ms
 
 __all__ = [
@@ -46,17 +46,7 @@ __all__ = [
 ]
 
 #: columns of ``data/dqn_curves.csv``
-CURVE_COLUMNS = (
-    "variant",
-    "seed",
-    "episode",
-    "step",
-    "return",
-    "length",
-    "terminated",
-    "epsilon",
-    "loss",
-)
+CURVE_COLUMNS = ("variant", "seed", *HISTORY_COLUMNS, *EXTRA_COLUMNS)
 #: variant -> the DQNConfig fields it changes
 VARIANTS: dict[str, dict] = {
     "double_dqn": {},

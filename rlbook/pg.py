@@ -185,6 +185,8 @@ def gae(
     terminated: Any,
     gamma: float,
     lam: float,
+    *,
+    truncated: Any = None,
 ) -> np.ndarray:
     """Generalized advantage estimates GAE(λ) (Schulman et al., 2016).
 
@@ -196,23 +198,44 @@ def gae(
     :math:`G_t - V(s_t)`, the Monte Carlo advantage (plus the discounted value of
     the last state when the segment was cut rather than terminated).
 
-    Parameters are those of :func:`td_errors`, plus ``lam`` in [0, 1].
+    Parameters are those of :func:`td_errors`, plus ``lam`` in [0, 1] and
+    ``truncated``: None, or one bool per step, True where a time limit (not the
+    environment) ended the episode after step ``t``. A truncated step still
+    bootstraps from ``next_values[t]`` (the value of the true last observation) but,
+    like a terminated one, stops the sum: in a batch of concatenated episodes no
+    advantage leaks from one episode into the one before it,
+
+    .. math:: \\hat A_t = \\delta_t + \\gamma\\lambda (1 - d_t)(1 - c_t)\\,
+              \\hat A_{t+1}, \\qquad c_t = \\text{truncated}_t .
 
     Examples
     --------
     >>> r, v = [1.0, 1.0, 1.0], [0.0, 0.0, 0.0]
     >>> gae(r, v, v, True, 0.5, 1.0).tolist()       # = returns to go
     [1.75, 1.5, 1.0]
+    >>> cut = np.array([False, True, False])         # an episode ends after step 1
+    >>> gae(r, v, [0.0, 2.0, 0.0], False, 0.5, 1.0, truncated=cut).tolist()
+    [2.0, 2.0, 1.0]
     """
     lam = check_unit(lam, "lam")
     r, v, v_next, done, g = _step_arrays(
         rewards, values, next_values, terminated, gamma
     )
+    if truncated is None:
+        cut = done
+    else:
+        trunc = np.asarray(truncated)
+        if trunc.dtype != bool or trunc.shape != done.shape:
+            raise ValueError(
+                f"truncated must be None or one bool per step (shape {done.shape}), "
+                f"got {trunc.dtype} of shape {trunc.shape}"
+            )
+        cut = done | trunc
     delta = r + g * (1.0 - done) * v_next - v
     A = np.empty_like(delta)
     running = 0.0
     for t in range(delta.size - 1, -1, -1):
-        running = delta[t] + g * lam * (1.0 - done[t]) * running
+        running = delta[t] + g * lam * (1.0 - cut[t]) * running
         A[t] = running
     return A
 

@@ -89,7 +89,21 @@ def main(argv: list[str] | None = None) -> int:
     )
     c = sub.add_parser("check", help="notebook hygiene")
     c.add_argument("--notebooks", default="notebooks")
+    w = sub.add_parser(
+        "workbook", help="the student's workbook: python -m rlbook.course workbook DIR"
+    )
+    w.add_argument("dir", metavar="DIR")
+    w.add_argument("--notebooks", default="notebooks")
+    w.add_argument(
+        "--force",
+        action="store_true",
+        help="replace changed notebooks, keeping a backup",
+    )
     args = parser.parse_args(argv)
+    if args.command == "workbook":
+        from rlbook.course.workbook import run
+
+        return run(args.dir, args.notebooks, args.force)
     try:
         if args.command == "build":
             return _build(args.notebooks, args.out, args.execute)

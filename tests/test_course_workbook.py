@@ -154,3 +154,63 @@ def test_bad_dir_is_one_line_and_status_2(course, tmp_path, capsys, where):
     err = capsys.readouterr().err
     assert err.startswith("error: ") and err.count("\n") == 1, err
     assert sorted(p.name for p in course.iterdir()) == before
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize(("front", "page"), [("lab", "lab"), ("notebook", "tree")])
+def test_jupyter_lab_and_jupyter_notebook_start(tmp_path, front, page):
+    """Both front ends start on a workbook: the server answers its API and serves
+    the front end's page; stopped within a bounded time."""
+    import os
+    import subprocess
+    import sys
+    import time
+    import urllib.request
+
+    write_workbook(tmp_path / "wb", NOTEBOOKS)
+    port, token = _free_port(), "rlbook-test-token"
+    env = {**os.environ, "JUPYTER_RUNTIME_DIR": str(tmp_path / "runtime")}
+    cmd = [sys.executable, "-m", "jupyter", front, "--no-browser"]
+    cmd += ["--ServerApp.ip=127.0.0.1", f"--ServerApp.port={port}"]
+    cmd += [f"--IdentityProvider.token={token}", "--ServerApp.port_retries=0"]
+    cmd += [f"--ServerApp.root_dir={tmp_path / 'wb' / 'notebooks'}"]
+    if hasattr(os, "geteuid") and os.geteuid() == 0:
+        cmd.append("--allow-root")  # containers often run as root
+    proc = subprocess.Popen(
+        cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+    )
+    base = f"http://127.0.0.1:{port}"
+    try:
+        deadline, status = time.monotonic() + 90, None
+        while time.monotonic() < deadline and proc.poll() is None:
+            try:
+                with urllib.request.urlopen(
+                    f"{base}/api/status?token={token}", timeout=5
+                ) as r:
+                    status = json.loads(r.read())
+                break
+            except OSError:
+                time.sleep(0.5)
+        if status is None:
+            proc.terminate()
+            tail = proc.communicate(timeout=20)[1].strip().splitlines()[-3:]
+            pytest.fail(f"jupyter {front} did not answer: {tail}")
+        with urllib.request.urlopen(f"{base}/api/contents?token={token}") as r:
+            names = {c["name"] for c in json.loads(r.read())["content"]}
+        assert set(CHAPTERS) <= names
+        with urllib.request.urlopen(f"{base}/{page}?token={token}", timeout=10) as r:
+            assert r.status == 200 and b"<html" in r.read().lower()
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=10)

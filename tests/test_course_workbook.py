@@ -214,3 +214,13 @@ def test_jupyter_lab_and_jupyter_notebook_start(tmp_path, front, page):
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait(timeout=10)
+
+
+def test_written_files_keep_ordinary_permissions(tmp_path):
+    import os
+
+    write_workbook(tmp_path, NOTEBOOKS)
+    umask = os.umask(0)
+    os.umask(umask)
+    for path in [*(tmp_path / "notebooks").iterdir(), tmp_path / MANIFEST]:
+        assert path.stat().st_mode & 0o777 == 0o666 & ~umask, path

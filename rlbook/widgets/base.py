@@ -211,5 +211,6 @@ def render_frames(recipe: dict[str, Any]) -> list[tuple[Any, bytes, str]]:
     control = explorer.controls[slider]
     for value in recipe["frames"]:
         control.value = value  # redraws when the value changes
-        frames.append((value, explorer.image.value, explorer.summary.value))
+        # the control's value: a float slider's 1.0 even if the JSON says 1
+        frames.append((control.value, explorer.image.value, explorer.summary.value))
     return frames

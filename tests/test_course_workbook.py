@@ -224,3 +224,30 @@ def test_written_files_keep_ordinary_permissions(tmp_path):
     os.umask(umask)
     for path in [*(tmp_path / "notebooks").iterdir(), tmp_path / MANIFEST]:
         assert path.stat().st_mode & 0o777 == 0o666 & ~umask, path
+
+
+def test_an_interrupted_run_leaves_every_notebook_whole(course, tmp_path, monkeypatch):
+    """Interrupted at its second move into place, the workbook holds one whole
+    notebook, no half-written one and no temporary file; a rerun completes it."""
+    import os
+
+    import rlbook.course.workbook as workbook
+
+    real, calls = os.replace, []
+
+    def interrupted(src, dst):
+        calls.append(dst)
+        if len(calls) == 3:  # notebook, manifest, then the second notebook
+            raise KeyboardInterrupt
+        real(src, dst)
+
+    monkeypatch.setattr(workbook.os, "replace", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        write_workbook(tmp_path / "wb", course)
+    monkeypatch.setattr(workbook.os, "replace", real)
+    present = sorted((tmp_path / "wb" / "notebooks").iterdir())
+    assert [p.name for p in present] == [CHAPTERS[0]]
+    nbformat.validate(nbformat.read(present[0], as_version=4))
+    assert not [p for p in (tmp_path / "wb").rglob("*") if p.name.endswith(".tmp")]
+    result = write_workbook(tmp_path / "wb", course)
+    assert result["unchanged"] == [CHAPTERS[0]] and result["added"] == [CHAPTERS[1]]

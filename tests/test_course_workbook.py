@@ -251,3 +251,10 @@ def test_an_interrupted_run_leaves_every_notebook_whole(course, tmp_path, monkey
     assert not [p for p in (tmp_path / "wb").rglob("*") if p.name.endswith(".tmp")]
     result = write_workbook(tmp_path / "wb", course)
     assert result["unchanged"] == [CHAPTERS[0]] and result["added"] == [CHAPTERS[1]]
+
+
+def test_run_elsewhere_it_finds_the_course_it_came_with(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["workbook", "wb"]) == 0
+    assert "open it with: jupyter lab wb/notebooks" in capsys.readouterr().out
+    assert sorted(p.name for p in (tmp_path / "wb" / "notebooks").iterdir()) == CHAPTERS

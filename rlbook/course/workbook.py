@@ -220,9 +220,15 @@ def write_workbook(
 
 def run(target: str, notebooks: str = "notebooks", force: bool = False) -> int:
     """``python -m rlbook.course workbook DIR``: write it, say what happened and
-    how to open it; returns the exit status (2 with one line for bad input)."""
+    how to open it; returns the exit status (2 with one line for bad input).
+
+    Without a ``notebooks`` folder in the working directory, the chapters are read
+    from the course this package is installed from (an editable install)."""
     import sys
 
+    beside = Path(__file__).resolve().parents[2] / "notebooks"
+    if notebooks == "notebooks" and not Path(notebooks).is_dir() and beside.is_dir():
+        notebooks = str(beside)  # run elsewhere: the course this package came with
     try:
         result = write_workbook(target, notebooks, force=force)
     except (ValueError, OSError) as err:

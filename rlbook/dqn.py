@@ -21,7 +21,9 @@ gradients of the loss are the ones written in :mod:`rlbook.nn`.
 
 from __future__ import annotations
 
+import copy
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 from typing import Any, NamedTuple
 
@@ -40,13 +42,12 @@ from rlbook._validate import (
     check_unit,
     check_widths,
 )
+from rlbook.evaluation import SOLVED_EPISODES, check_seeds, return_bound, solved_check
 from rlbook.exploration import LinearSchedule, UniformStream, select_epsilon_greedy
 from rlbook.nn import MLP, Adam, clip_grad_norm, huber_loss, mse_loss
-from rlbook.rollout import TrainingRun, make_history, run_episode
+from rlbook.rollout import TrainingRun, make_history
 
 __all__ = [
-    "EARLY_STOP_SEED",
-    "EVAL_SEED",
     "EXTRA_COLUMNS",
     "Batch",
     "DQNAgent",
@@ -58,18 +59,6 @@ __all__ = [
 #: columns of ``train_dqn(...).history`` after the shared ones (episode, step,
 #: return, length, terminated)
 EXTRA_COLUMNS = ("epsilon", "loss")
-
-#: first seed of the greedy evaluations behind the early stop; the k-th check
-#: plays seeds EARLY_STOP_SEED + 1000 k + j (far from the training seeds 0, 1, ...)
-EARLY_STOP_SEED = 500_000
-#: first seed of the final greedy evaluations of benchmarks/bench_dqn.py and the
-#: experiments: seed ``s`` is evaluated on EVAL_SEED + 100 s + i, i < 20, episodes
-#: that no training run and no early-stop check plays
-EVAL_SEED = 1_000_000
-#: training episodes after an early-stop check restart from a seed drawn in this
-#: range, so they never replay an evaluation's episode
-_RESEED_RANGE = (2_000_000, 2**31 - 1)
-
 
 # --------------------------------------------------------------------------- buffer
 
@@ -198,8 +187,16 @@ class DQNConfig:
     burst period) and held fixed during it.
 
     Every field's comment says what it does. ``total_steps`` counts training env
-    steps; the greedy episodes of the early-stop check are not counted in it (they
-    are reported in ``run.agent.eval_steps``).
+    steps; the greedy episodes of the early-stop checks are counted apart, in
+    ``eval_steps`` (``run.history.attrs`` has ``env_steps``, ``eval_steps`` and
+    their sum ``total_env_steps``).
+
+    Clocks: ``target_update_every``, ``train_every``, ``learning_starts`` and
+    ``early_stop_every`` count env steps; ``gradient_steps`` counts gradient
+    steps. With the defaults the target is copied every 10 env steps, but the
+    network only changes in the bursts (every 256 env steps), so in effect the
+    target is one copy per burst: each burst's 128 gradient steps chase a fixed
+    target.
     """
 
     # -- budget
@@ -218,7 +215,7 @@ class DQNConfig:
     target_update_every: int = 10  # env steps between target updates
     tau: float = 1.0  # 1: hard copy; < 1: soft update target <- tau online + (1-tau)
     # -- replay
-    replay: bool = True  # False: learn from the latest batch_size steps, in order
+    replay: bool = True  # False: each burst steps through its fresh steps in order
     buffer_size: int = 50_000  # transitions kept
     batch_size: int = 64  # transitions per gradient step
     learning_starts: int = 1_000  # env steps of pure acting before the first update
@@ -229,13 +226,14 @@ class DQNConfig:
     epsilon_end: float = 0.04
     epsilon_decay_steps: int = 8_000
     # -- early stop: at the end of the first episode after every early_stop_every
-    # env steps, play up to early_stop_episodes greedy episodes (seeds
-    # EARLY_STOP_SEED + ...); stop training when every one of them returns >=
-    # early_stop_return (the check gives up at the first that does not).
-    # None: never stop early.
+    # env steps, a check (rlbook.evaluation.solved_check) plays early_stop_episodes
+    # greedy episodes on seeds of its own (rlbook.evaluation.check_seeds) and stops
+    # training when their mean return is >= early_stop_return: 475 over 100, the
+    # protocol's "solved". It gives up once that mean is out of reach; its steps
+    # count as eval_steps. None: never check, never stop early.
     early_stop_return: float | None = 475.0
     early_stop_every: int = 2_000
-    early_stop_episodes: int = 10
+    early_stop_episodes: int = SOLVED_EPISODES
 
     def __post_init__(self) -> None:
         check_int(self.total_steps, "total_steps", low=1)
@@ -291,7 +289,7 @@ class DQNAgent:
     steps : int
         Env steps taken with :meth:`choose_action` (drives the ε schedule).
     eval_steps : int
-        Env steps spent in early-stop evaluations.
+        Env steps spent in early-stop checks.
     """
 
     def __init__(
@@ -397,6 +395,8 @@ def train_dqn(
     env: Any,
     config: DQNConfig | None = None,
     seed: int = 0,
+    *,
+    on_solved: Callable[[DQNAgent], Any] | None = None,
 ) -> TrainingRun:
     """Train a DQN agent on ``env`` for at most ``config.total_steps`` env steps.
 
@@ -409,8 +409,17 @@ def train_dqn(
         Default: ``DQNConfig()``, the tuned settings for CartPole-v1.
     seed : int
         Seeds the network, the exploration, the replay sampling
-        (``np.random.default_rng(seed)``) and the first ``env.reset(seed=seed)``.
-        Same seed, same run.
+        (``np.random.default_rng(seed)``) and the first ``env.reset(seed=seed)``;
+        later training episodes continue the env's generator. The checks play a
+        copy of ``env`` on :func:`rlbook.evaluation.check_seeds` ``(seed, k)``, so
+        they never touch a training episode nor change the run. Same seed, same
+        run. At most 999 (the protocol's disjoint seed ranges).
+    on_solved : callable, optional
+        None (default): the first passing check ends the run. Otherwise
+        ``on_solved(agent)`` is called at the first passing check and training goes
+        on, with no more checks, to ``total_steps``: one run gives both the
+        early-stop view and the fixed-budget view (the checks do not change
+        training, so the rest is exactly the run without an early stop).
 
     Returns
     -------
@@ -420,8 +429,11 @@ def train_dqn(
         terminated) and :data:`EXTRA_COLUMNS`; ``step`` is
         the cumulative env steps at the episode's end, ``epsilon`` the ε at its
         end, ``loss`` the mean loss of its gradient steps (NaN before learning
-        starts). ``run.history.attrs`` holds ``stopped_early`` (bool),
-        ``env_steps``, ``eval_steps`` and ``wall_s``.
+        starts). ``run.history.attrs`` holds ``stopped_early`` (bool: a check
+        passed), ``env_steps`` (training), ``eval_steps`` (check episodes),
+        ``total_env_steps`` (both), ``stop_env_steps`` and ``stop_eval_steps``
+        (the counts at the passing check; None if none passed),
+        ``early_stop_checks`` and ``wall_s``.
 
     Examples
     --------
@@ -440,12 +452,12 @@ def train_dqn(
     obs_dim, n_actions = check_feature_env(env)
     agent = DQNAgent(obs_dim, n_actions, config, rng=rng)
     buffer = ReplayBuffer(config.buffer_size, obs_dim, rng=rng, dtype=agent.dtype)
+    stop = _EarlyStop(config, env, seed)
     step, time_limit = _fast_step(env)
-    gamma, batch = config.gamma, config.batch_size
+    gamma = config.gamma
 
     rows: list[tuple] = []
     ep_return, ep_len, ep_losses = 0.0, 0, []
-    n_checks, last_check, stopped = 0, 0, False
     s, _ = env.reset(seed=seed)
     for t in range(1, config.total_steps + 1):
         # -- act and store the transition
@@ -460,37 +472,49 @@ def train_dqn(
 
         # -- learn: a gradient step towards the TD target
         if t > config.learning_starts and t % config.train_every == 0:
-            for _ in range(config.gradient_steps):
-                b = buffer.sample(batch) if config.replay else buffer.latest(batch)
+            for b in _batches(buffer, config):
                 q_next = agent.next_q(b.next_obs)  # max_a' Qbar(s', a') (or Double)
                 target = b.reward + gamma * (1.0 - b.terminated) * q_next
                 ep_losses.append(agent.fit(b.obs, b.action, target))
         if t % config.target_update_every == 0:
             agent.update_target()
 
-        # -- end of an episode: log it, maybe stop, reset
+        # -- end of an episode: log it, maybe check and stop, reset
         if terminated or truncated:
             loss = float(np.mean(ep_losses)) if ep_losses else float("nan")
             rows.append((ep_return, ep_len, bool(terminated), agent.epsilon, loss))
-            reseed = None
-            if _check_due(config, t, last_check):
-                k, n_checks, last_check = n_checks, n_checks + 1, t
-                if _greedy_check(agent, env, config, k):
-                    stopped = True
-                    break
-                reseed = int(rng.integers(*_RESEED_RANGE))
+            if stop.passed(agent, t) and on_solved is None:
+                break
+            if stop.stop_t == t and on_solved is not None:
+                on_solved(agent)
             ep_return, ep_len, ep_losses = 0.0, 0, []
-            s, _ = env.reset(seed=reseed)
+            s, _ = env.reset()
 
     history = _history(rows)
-    history.attrs.update(
-        stopped_early=stopped,
-        env_steps=int(t),
-        eval_steps=int(agent.eval_steps),
-        early_stop_checks=n_checks,
-        wall_s=time.perf_counter() - start,
-    )
+    history.attrs.update(stop.counts(t), wall_s=time.perf_counter() - start)
     return TrainingRun(agent, history)
+
+
+def _batches(buffer: ReplayBuffer, config: DQNConfig):
+    """The ``gradient_steps`` batches of one burst.
+
+    With replay: ``batch_size`` transitions drawn uniformly from the buffer for
+    each. Without: the burst's fresh transitions (the last ``train_every``) in
+    the order they happened, one consecutive slice of ``batch_size`` per gradient
+    step, pass after pass (256 fresh, 64 a batch: slices 0-63, 64-127, ..., then
+    0-63 again). Both make the same gradient steps on batches of the same size, and
+    both train on every transition ``gradient_steps * batch_size / train_every``
+    times on average (32); what differs is which transitions share a batch."""
+    n, k = config.gradient_steps, config.batch_size
+    if config.replay:
+        for _ in range(n):
+            yield buffer.sample(k)
+        return
+    fresh = min(config.train_every, len(buffer))
+    first = buffer.pos - fresh
+    width = np.arange(min(k, fresh))
+    for j in range(n):
+        yield buffer._take((first + (j * k + width) % fresh) % buffer.capacity)
 
 
 def _history(rows: list[tuple]) -> pd.DataFrame:
@@ -502,24 +526,51 @@ def _history(rows: list[tuple]) -> pd.DataFrame:
     return make_history(returns, lengths, ended, epsilon=epsilons, loss=losses)
 
 
-def _check_due(config: DQNConfig, t: int, last_check: int) -> bool:
-    """Is an early-stop check due at the end of an episode at env step ``t``?
-    Once learning has started, at most once every ``early_stop_every`` steps."""
-    return (
-        config.early_stop_return is not None
-        and t > config.learning_starts
-        and t - last_check >= config.early_stop_every
-    )
+class _EarlyStop:
+    """The early-stop checks of one run: when they are due, what they cost, the
+    step of the first that passed."""
 
+    def __init__(self, config: DQNConfig, env: Any, seed: int) -> None:
+        self.config, self.seed = config, seed
+        on = config.early_stop_return is not None
+        self.env = copy.deepcopy(env) if on else None
+        self.bound = return_bound(env)
+        self.n_checks, self.last, self.eval_steps = 0, 0, 0
+        self.stop_t: int | None = None
+        self.stop_eval_steps: int | None = None
 
-def _greedy_check(agent: DQNAgent, env: Any, config: DQNConfig, k: int) -> bool:
-    """The ``k``-th early-stop check: do ``config.early_stop_episodes`` greedy
-    episodes (seeds ``EARLY_STOP_SEED + 1000 k + j``) all return at least
-    ``config.early_stop_return``? Stops at the first that does not; the steps
-    played go to ``agent.eval_steps``."""
-    for j in range(config.early_stop_episodes):
-        res = run_episode(agent, env, EARLY_STOP_SEED + 1000 * k + j)
-        agent.eval_steps += res.length
-        if res.episode_return < config.early_stop_return:
+    def passed(self, agent: DQNAgent, t: int) -> bool:
+        """At the end of an episode at env step ``t``: run the check if one is due
+        (learning started, ``early_stop_every`` steps since the last, none passed
+        yet); True when it passes."""
+        cfg = self.config
+        if (
+            self.env is None
+            or self.stop_t is not None
+            or t <= cfg.learning_starts
+            or t - self.last < cfg.early_stop_every
+        ):
             return False
-    return True
+        seeds = check_seeds(self.seed, self.n_checks, cfg.early_stop_episodes)
+        self.n_checks, self.last = self.n_checks + 1, t
+        ev = solved_check(
+            agent, self.env, seeds, cfg.early_stop_return, max_return=self.bound
+        )
+        self.eval_steps += ev.steps
+        agent.eval_steps += ev.steps
+        if not ev.solved(cfg.early_stop_return, cfg.early_stop_episodes):
+            return False
+        self.stop_t, self.stop_eval_steps = t, self.eval_steps
+        return True
+
+    def counts(self, t: int) -> dict[str, Any]:
+        """The step counts of a run that ended at env step ``t``."""
+        return {
+            "stopped_early": self.stop_t is not None,
+            "env_steps": int(t),
+            "eval_steps": int(self.eval_steps),
+            "total_env_steps": int(t) + int(self.eval_steps),
+            "stop_env_steps": self.stop_t,
+            "stop_eval_steps": self.stop_eval_steps,
+            "early_stop_checks": self.n_checks,
+        }

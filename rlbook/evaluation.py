@@ -11,6 +11,13 @@ One protocol, defined once:
   episode the agent trained on or was stopped on.
 - **Solved.** CartPole-v1 counts as solved at a mean greedy return of at least
   :data:`SOLVED_RETURN` (475) over :data:`SOLVED_EPISODES` (100) episodes.
+- **A check is the same test.** An early-stop check (:func:`solved_check`) plays
+  up to 100 greedy episodes on its own seeds and passes when their mean is at least
+  475; it gives up as soon as the mean can no longer reach 475, and every step it
+  played is counted.
+- **Intervals over seeds.** A result over runs is a median or interquartile mean
+  (:func:`iqm`) with a 95% percentile-bootstrap interval
+  (:func:`bootstrap_interval`, as rliable reports them).
 - **Every step counts.** An :class:`Evaluation` carries the number of environment
   steps its episodes took, so a run reports ``env_steps`` (training),
   ``eval_steps`` (every check and evaluation episode) and ``total_env_steps``
@@ -38,7 +45,11 @@ __all__ = [
     "Evaluation",
     "check_seeds",
     "eval_seeds",
+    "bootstrap_interval",
     "evaluate_greedy",
+    "iqm",
+    "return_bound",
+    "solved_check",
 ]
 
 #: CartPole-v1 is solved at a mean greedy return >= 475 ...
@@ -57,6 +68,27 @@ _SEEDS_PER_RUN = SEEDS_PER_CHECK * MAX_CHECKS
 #: first seed of the final evaluations (after every check seed of every run)
 EVAL_SEED = CHECK_SEED + MAX_RUN_SEED * _SEEDS_PER_RUN
 _EVALS_PER_RUN = 10_000
+#: the run seeds the learners' defaults were tuned on; seeds from 5 on are held out
+TUNING_SEEDS = range(5)
+#: one row per run of a learner experiment (``data/dqn_summary.csv``,
+#: ``data/pg_summary.csv``), the two views of :func:`two_views`
+RUN_COLUMNS = (
+    "variant",
+    "seed",
+    "held_out",
+    "stopped",
+    "env_steps",
+    "check_steps",
+    "eval_steps",
+    "total_env_steps",
+    "stop_eval_return",
+    "solved_stop",
+    "final_env_steps",
+    "final_eval_steps",
+    "final_total_env_steps",
+    "final_eval_return",
+    "solved_final",
+)
 
 
 def _run_seed(seed: Any) -> int:
@@ -169,3 +201,213 @@ def evaluate_greedy(agent: Any, env: Any, seeds: Any, *, max_steps: int | None =
         res = run_episode(agent, env, s, True, max_steps)
         returns[i], lengths[i] = res.episode_return, res.length
     return Evaluation(returns, lengths)
+
+
+def return_bound(env: Any) -> float | None:
+    """An upper bound on one episode's return in ``env``, or None when unknown.
+
+    CartPole pays 1 per step, so its return is at most its time limit
+    (``spec.max_episode_steps``, 500 for CartPole-v1); for other environments no
+    bound is assumed.
+    """
+    spec = getattr(env, "spec", None)
+    limit = getattr(spec, "max_episode_steps", None)
+    if limit is not None and "CartPole" in str(getattr(spec, "id", "")):
+        return float(limit)
+    return None
+
+
+def solved_check(
+    agent: Any,
+    env: Any,
+    seeds: Any,
+    score: float = SOLVED_RETURN,
+    *,
+    max_return: float | None = None,
+) -> Evaluation:
+    """The early-stop check: greedy episodes on ``seeds`` (e.g. :func:`check_seeds`)
+    until their mean return is certain to reach ``score`` or to miss it.
+
+    With ``max_return`` (an upper bound on one episode's return,
+    :func:`return_bound`) the check stops at the first episode after which even
+    ``max_return`` on every remaining seed would leave the mean below ``score``: a
+    failing policy costs a few episodes, not 100. The verdict is the same as playing
+    every seed: ``.solved(score, len(seeds))`` is True exactly when the mean over
+    all of them is at least ``score``.
+
+    Returns
+    -------
+    Evaluation
+        The episodes played (fewer than ``len(seeds)`` when it gave up).
+
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> class Left:                       # always push left: falls in about 10 steps
+    ...     def greedy_action(self, state):
+    ...         return 0
+    >>> env = gym.make("CartPole-v1")
+    >>> ev = solved_check(Left(), env, check_seeds(0, 0), max_return=500)
+    >>> ev.episodes, ev.solved()  # after 6 episodes a mean of 475 is out of reach
+    (6, False)
+    """
+    seeds = [check_seed(s) for s in seeds]
+    if not seeds:
+        raise ValueError("seeds must hold at least one episode seed")
+    need = float(score) * len(seeds)
+    returns, lengths = [], []
+    for i, s in enumerate(seeds):
+        res = run_episode(agent, env, s, True)
+        returns.append(res.episode_return)
+        lengths.append(res.length)
+        left = len(seeds) - i - 1
+        if max_return is not None and sum(returns) + left * max_return < need:
+            break
+    return Evaluation(np.asarray(returns, dtype=float), np.asarray(lengths, np.int64))
+
+
+def iqm(values: Any) -> float:
+    """Interquartile mean: the mean of ``values`` without their lowest and highest
+    ``n // 4`` (the middle half when ``n`` is a multiple of 4), the robust
+    average rliable recommends.
+
+    Examples
+    --------
+    >>> iqm([1.0, 2.0, 3.0, 4.0, 100.0, 5.0, 6.0, 7.0])
+    4.5
+    """
+    x = np.sort(np.asarray(values, dtype=float).ravel())
+    if x.size == 0 or not np.all(np.isfinite(x)):
+        raise ValueError("values must be a non-empty array of finite numbers")
+    cut = x.size // 4
+    return float(x[cut : x.size - cut].mean())
+
+
+def bootstrap_interval(
+    values: Any,
+    statistic: str = "median",
+    *,
+    level: float = 0.95,
+    resamples: int = 10_000,
+    seed: int = 0,
+) -> tuple[float, float, float]:
+    """A statistic over runs with its percentile-bootstrap interval.
+
+    The runs are resampled with replacement ``resamples`` times; the interval is the
+    ``(1 - level) / 2`` and ``(1 + level) / 2`` quantiles of the statistic over the
+    resamples (Efron's percentile bootstrap, as rliable reports).
+
+    Parameters
+    ----------
+    values : array_like, one per run (seed)
+    statistic : {"median", "iqm", "mean"}
+    level : float in (0, 1)
+    resamples : int
+    seed : int
+        Seeds the resampling, so the interval is reproducible.
+
+    Returns
+    -------
+    (point, low, high) : floats
+
+    Examples
+    --------
+    >>> point, low, high = bootstrap_interval([3.0, 1.0, 2.0, 5.0, 4.0])
+    >>> point, low <= point <= high
+    (3.0, True)
+    """
+    x = np.asarray(values, dtype=float).ravel()
+    if x.size == 0 or not np.all(np.isfinite(x)):
+        raise ValueError("values must be a non-empty array of finite numbers")
+    if statistic not in ("median", "iqm", "mean"):
+        raise ValueError(
+            f"statistic must be 'median', 'iqm' or 'mean', got {statistic!r}"
+        )
+    if not 0.0 < float(level) < 1.0:
+        raise ValueError(f"level must lie strictly between 0 and 1, got {level!r}")
+    resamples = check_int(resamples, "resamples", low=1)
+    rng = np.random.default_rng(check_seed(seed))
+    samples = x[rng.integers(0, x.size, size=(resamples, x.size))]
+    if statistic == "median":
+        point, boot = np.median(x), np.median(samples, axis=1)
+    elif statistic == "mean":
+        point, boot = x.mean(), samples.mean(axis=1)
+    else:
+        point = iqm(x)
+        s = np.sort(samples, axis=1)
+        cut = x.size // 4
+        boot = s[:, cut : x.size - cut].mean(axis=1)
+    low, high = np.quantile(boot, [(1 - level) / 2, (1 + level) / 2])
+    return float(point), float(low), float(high)
+
+
+def two_views(train: Any, make_env: Any, seed: int) -> tuple[dict[str, Any], Any]:
+    """Run ``train`` once and report both ends of it, counted and evaluated alike.
+
+    ``train(on_solved)`` must train one run with seed ``seed`` for its fixed budget,
+    calling ``on_solved(agent)`` at its first passing early-stop check and going on
+    without further checks (``train_dqn(..., on_solved=...)``,
+    ``train_reinforce(..., on_solved=...)``). As the checks do not change training,
+    the run holds two:
+
+    * **at the early stop** (what an early-stopping learner returns): ``env_steps``
+      up to the passing check, ``check_steps`` of its checks, ``eval_steps`` = the
+      checks plus the 100-episode evaluation, ``stop_eval_return`` = that
+      evaluation's mean; a run whose checks never passed stops at the budget and is
+      evaluated there;
+    * **at the fixed budget** with no early stop: ``final_env_steps`` = the whole
+      budget, ``final_eval_steps`` = its 100-episode evaluation (a run without an
+      early stop makes no checks), ``final_eval_return``.
+
+    Both evaluations play :func:`eval_seeds` ``(seed)`` greedily on ``make_env()``;
+    ``solved_*`` is :meth:`Evaluation.solved` (475 over 100).
+
+    Returns
+    -------
+    (row, run) : dict with the keys of :data:`RUN_COLUMNS` but ``variant``, and
+        the :class:`rlbook.rollout.TrainingRun`.
+    """
+    seed = _run_seed(seed)
+    at_stop: list[Evaluation] = []
+
+    def on_solved(agent: Any) -> None:
+        at_stop.append(evaluate_greedy(agent, make_env(), eval_seeds(seed)))
+
+    run = train(on_solved)
+    final = evaluate_greedy(run.agent, make_env(), eval_seeds(seed))
+    a = run.history.attrs
+    stopped = bool(at_stop)
+    stop = at_stop[0] if stopped else final
+    env_steps = a["stop_env_steps"] if stopped else a["env_steps"]
+    checks = a["stop_eval_steps"] if stopped else a["eval_steps"]
+    row = {
+        "seed": seed,
+        "held_out": seed not in TUNING_SEEDS,
+        "stopped": stopped,
+        "env_steps": int(env_steps),
+        "check_steps": int(checks),
+        "eval_steps": int(checks + stop.steps),
+        "total_env_steps": int(env_steps + checks + stop.steps),
+        "stop_eval_return": round(stop.mean_return, 2),
+        "solved_stop": stop.solved(),
+        "final_env_steps": int(a["env_steps"]),
+        "final_eval_steps": final.steps,
+        "final_total_env_steps": int(a["env_steps"]) + final.steps,
+        "final_eval_return": round(final.mean_return, 2),
+        "solved_final": final.solved(),
+    }
+    return row, run
+
+
+def views_line(summary: Any) -> str:
+    """Per variant of a :data:`RUN_COLUMNS` table: solved at the stop and at the
+    budget, and the median ``total_env_steps`` with its 95% bootstrap interval."""
+    parts = []
+    for v, g in summary.groupby("variant", sort=False):
+        med, lo, hi = bootstrap_interval(g["total_env_steps"])
+        parts.append(
+            f"{v}: solved {int(g['solved_stop'].sum())}/{len(g)} at the stop, "
+            f"{int(g['solved_final'].sum())}/{len(g)} at the budget; median "
+            f"total_env_steps {med:.0f} [{lo:.0f}, {hi:.0f}]"
+        )
+    return "; ".join(parts)

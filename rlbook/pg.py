@@ -14,19 +14,23 @@ linear policy ``z = x @ W + b``,
 the outer product of the features with "one-hot of the action taken minus the
 probabilities".
 
-The policy-gradient theorem in REINFORCE form says the gradient of the expected return
-:math:`J(\\theta) = E[\\sum_t \\gamma^t r_{t+1}]` is
+The policy-gradient theorem in REINFORCE form says the gradient of the expected
+discounted return :math:`J(\\theta) = E[\\sum_t \\gamma^t r_{t+1}]` is
 
-.. math:: \\nabla J(\\theta) = E\\Big[\\sum_t \\nabla \\log \\pi(a_t \\mid s_t)\\,
-          (G_t - b(s_t))\\Big],\\qquad G_t = \\sum_{k \\ge t} \\gamma^{k-t} r_{k+1},
+.. math:: \\nabla J(\\theta) = E\\Big[\\sum_t \\gamma^t\\,
+          \\nabla \\log \\pi(a_t \\mid s_t)\\,(G_t - b(s_t))\\Big],\\qquad
+          G_t = \\sum_{k \\ge t} \\gamma^{k-t} r_{k+1},
 
-every action weighted by the return *from its step on* (the seed text weights it by
-the reward of its own step only, :math:`\\gamma^t r_t \\log \\pi(a_t \\mid s_t)`, which
-ignores every reward the action causes later; :class:`TwoStepMDP` measures what that
-does), minus any baseline ``b`` that does not depend on the action. Actor-critic
-methods replace ``G_t - b(s_t)`` by an advantage estimated with a learned value
-function (the critic): the TD error, or its exponentially weighted sum GAE(λ)
-(:func:`gae`).
+every action weighted by the return *from its step on* (the source text, the
+original course text this book corrects, weights it by the reward of its own step
+only, :math:`\\gamma^t r_t \\log \\pi(a_t \\mid s_t)`, which ignores every reward the
+action causes later; :class:`rlbook.envs.TwoStepMDP` measures what that does), minus
+any baseline ``b`` that does not depend on the action. The learners here drop the
+factor :math:`\\gamma^t`, as almost every implementation does: the update they take
+is then not the gradient of any objective (Nota & Thomas, 2020), though it works
+well in practice. Actor-critic methods replace ``G_t - b(s_t)`` by an advantage
+estimated with a learned value function (the critic): the TD error, or its
+exponentially weighted sum GAE(λ) (:func:`gae`).
 
 Learners: :func:`train_reinforce` and :func:`train_actor_critic`, both returning a
 :class:`rlbook.rollout.TrainingRun` whose agent (:class:`PolicyGradientAgent`) has
@@ -48,7 +52,6 @@ import numpy as np
 import pandas as pd
 
 from rlbook._validate import (
-    check_bool,
     check_choice,
     check_config,
     check_feature_env,
@@ -59,15 +62,23 @@ from rlbook._validate import (
     check_unit,
     check_widths,
 )
+from rlbook.evaluation import (
+    MAX_RUN_SEED,
+    SEEDS_PER_CHECK,
+    SOLVED_EPISODES,
+    SOLVED_RETURN,
+    check_seeds,
+    return_bound,
+    solved_check,
+)
 from rlbook.nn import MLP, Adam, mse_loss
-from rlbook.rollout import TrainingRun, make_history, run_episode
+from rlbook.rollout import TrainingRun, make_history
 
 __all__ = [
     "ActorCriticConfig",
     "LinearSoftmaxPolicy",
     "PolicyGradientAgent",
     "ReinforceConfig",
-    "TwoStepMDP",
     "gae",
     "returns_to_go",
     "softmax",
@@ -518,196 +529,21 @@ class PolicyGradientAgent:
         return z.index(max(z))
 
 
-# ------------------------------------------------------------------ a two-step MDP
-@dataclass(frozen=True)
-class TwoStepMDP:
-    """A two-step episodic problem whose policy gradient is known in closed form.
-
-    From the start state 0 the agent takes action ``a0`` (reward ``r0[a0]``) and
-    moves to state ``1 + a0``, takes action ``a1`` there (reward ``r1[a0, a1]``) and
-    the episode ends. The policy is tabular softmax: ``theta`` has shape
-    ``(1 + A, A)`` and ``pi(. | s) = softmax(theta[s])``.
-
-    The defaults are a delayed-reward trap: action 0 pays 1 at once, action 1 pays
-    nothing at once but leads to the state where 3 is available. At the uniform
-    policy the true gradient favours action 1 in the start state; the seed text's
-    same-step weighting :math:`\\gamma^t r_t \\nabla \\log \\pi(a_t|s_t)` favours
-    action 0 (chapter 6).
-
-    Parameters
-    ----------
-    r0 : array_like, shape (A,)
-        Mean reward of each first action.
-    r1 : array_like, shape (A, A)
-        ``r1[a0, a1]``: mean reward of the second action ``a1`` after ``a0``.
-    gamma : float in [0, 1]
-    reward_noise : float
-        Standard deviation of Gaussian noise added to every sampled reward.
-
-    Examples
-    --------
-    >>> mdp = TwoStepMDP()
-    >>> theta = np.zeros((3, 2))
-    >>> float(mdp.objective(theta))
-    1.375
-    >>> mdp.exact_gradient(theta)[0].tolist()
-    [-0.0625, 0.0625]
-    """
-
-    r0: Any = (1.0, 0.0)
-    r1: Any = ((0.0, 0.5), (3.0, 0.0))
-    gamma: float = 1.0
-    reward_noise: float = 0.0
-
-    def __post_init__(self) -> None:
-        r0 = _as_vector(self.r0, "r0")
-        r1 = np.asarray(self.r1, dtype=float)
-        if r0.size < 2:
-            raise ValueError(f"r0 needs one reward per action (>= 2), got {r0.size}")
-        if r1.shape != (r0.size, r0.size) or not np.all(np.isfinite(r1)):
-            raise ValueError(
-                f"r1 must be a finite ({r0.size}, {r0.size}) array (one row per "
-                f"first action), got shape {r1.shape}"
-            )
-        object.__setattr__(self, "r0", r0)
-        object.__setattr__(self, "r1", r1)
-        object.__setattr__(self, "gamma", check_unit(self.gamma, "gamma"))
-        noise = check_number(self.reward_noise, "reward_noise", low=0.0)
-        object.__setattr__(self, "reward_noise", noise)
-
-    @property
-    def n_actions(self) -> int:
-        return int(self.r0.size)
-
-    @property
-    def n_states(self) -> int:
-        return 1 + self.n_actions
-
-    def _theta(self, theta: Any) -> np.ndarray:
-        th = np.asarray(theta, dtype=float)
-        if th.shape != (self.n_states, self.n_actions):
-            raise ValueError(
-                f"theta must have shape (n_states, n_actions) = ({self.n_states}, "
-                f"{self.n_actions}), got {th.shape}"
-            )
-        return th
-
-    def policy(self, theta: Any) -> np.ndarray:
-        """``pi[s, a] = softmax(theta[s])[a]``, shape (n_states, n_actions)."""
-        return softmax(self._theta(theta))
-
-    def values(self, theta: Any) -> tuple[np.ndarray, np.ndarray]:
-        """``(V, Q0)``: state values ``V[s]`` under ``pi_theta`` (shape
-        (n_states,)) and the start state's action values ``Q0[a0] = r0[a0] +
-        gamma V[1 + a0]``."""
-        pi = self.policy(theta)
-        V1 = (pi[1:] * self.r1).sum(axis=1)
-        Q0 = self.r0 + self.gamma * V1
-        return np.concatenate([[pi[0] @ Q0], V1]), Q0
-
-    def objective(self, theta: Any) -> float:
-        """:math:`J(\\theta) = V^{\\pi_\\theta}(0)`, the expected discounted return."""
-        return float(self.values(theta)[0][0])
-
-    def exact_gradient(self, theta: Any) -> np.ndarray:
-        """:math:`\\nabla_\\theta J` in closed form, shape of ``theta``.
-
-        With softmax's :math:`\\partial \\pi(b|s) / \\partial \\theta_{s,a} =
-        \\pi(b|s)(1[a = b] - \\pi(a|s))`: the start row is ``pi0 * (Q0 - V[0])``, row
-        ``1 + a0`` is ``gamma * pi0[a0] * pi[1 + a0] * (r1[a0] - V[1 + a0])``.
-        """
-        pi = self.policy(theta)
-        V, Q0 = self.values(theta)
-        grad = np.empty_like(pi)
-        grad[0] = pi[0] * (Q0 - V[0])
-        grad[1:] = self.gamma * pi[0][:, None] * pi[1:] * (self.r1 - V[1:, None])
-        return grad
-
-    def sample(
-        self, theta: Any, n: int, rng: np.random.Generator
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``n`` episodes: ``(states, actions, rewards)``, each of shape (n, 2)."""
-        n = check_int(n, "n", low=1)
-        rng = check_rng(rng)
-        pi = self.policy(theta)
-        c = np.cumsum(pi, axis=1)
-        A = self.n_actions
-        a0 = np.minimum((rng.random(n)[:, None] >= c[0]).sum(axis=1), A - 1)
-        s1 = 1 + a0
-        a1 = np.minimum((rng.random(n)[:, None] >= c[s1]).sum(axis=1), A - 1)
-        rewards = np.stack([self.r0[a0], self.r1[a0, a1]], axis=1)
-        if self.reward_noise > 0:
-            rewards = rewards + self.reward_noise * rng.normal(size=rewards.shape)
-        states = np.stack([np.zeros(n, dtype=np.intp), s1], axis=1)
-        return states, np.stack([a0, a1], axis=1), rewards
-
-    def gradient_estimates(
-        self,
-        theta: Any,
-        n: int,
-        rng: np.random.Generator,
-        estimator: str = "reward_to_go",
-        baseline: str | None = None,
-    ) -> np.ndarray:
-        """One policy-gradient estimate per sampled episode, shape (n, *theta.shape).
-
-        Episode ``i`` gives :math:`\\sum_t \\nabla \\log \\pi(a_t|s_t)\\,
-        (W_t - \\gamma^t b_t)` with the weight ``W_t``
-
-        * ``"reward_to_go"``: :math:`\\gamma^t G_t = \\sum_{k \\ge t} \\gamma^k r_k`
-          (REINFORCE),
-        * ``"full_return"``: :math:`G_0 = \\sum_k \\gamma^k r_k`, the whole
-          episode's return, for every t,
-        * ``"seed"``: :math:`\\gamma^t r_t`, the reward of step t only (the seed
-          text's formula; biased),
-
-        and the baseline ``b_t``: None (0), ``"value"`` (the exact
-        :math:`V^\\pi(s_t)`) or ``"mean"`` (the exact :math:`J(\\theta)`, one
-        constant). The first two estimators are unbiased with any of them.
-        """
-        check_choice(estimator, "estimator", ("reward_to_go", "full_return", "seed"))
-        check_choice(baseline, "baseline", (None, "value", "mean"))
-        theta = self._theta(theta)
-        states, actions, rewards = self.sample(theta, n, rng)
-        pi = self.policy(theta)
-        g = self.gamma
-        disc = rewards * np.array([1.0, g])  # gamma^t r_t: rewards seen from time 0
-        if estimator == "reward_to_go":  # gamma^t G_t = sum_{k >= t} gamma^k r_k
-            W = np.stack([disc[:, 0] + disc[:, 1], disc[:, 1]], axis=1)
-        elif estimator == "full_return":  # G_0 for every step
-            W = np.repeat(disc.sum(axis=1, keepdims=True), 2, axis=1)
-        else:  # the seed text's gamma^t r_t
-            W = disc
-        if baseline == "value":
-            W = W - np.array([1.0, g]) * self.values(theta)[0][states]
-        elif baseline == "mean":
-            W = W - np.array([1.0, g]) * self.objective(theta)
-        out = np.zeros((n, *theta.shape))
-        rows = np.arange(n)
-        for t in range(2):
-            s, a = states[:, t], actions[:, t]
-            score = -pi[s]
-            score[rows, a] += 1.0
-            out[rows, s] += W[:, t, None] * score
-        return out
-
-
 # ------------------------------------------------------------------ training
-#: seeds of the greedy check episodes inside training (disjoint from the training
-#: episodes, which continue the generator seeded by ``env.reset(seed=seed)``)
-CHECK_SEED = 2_000_000_000
-
-
 class _EpisodeLog:
     """The per-episode record of a training run, turned into the shared history
     (:func:`rlbook.rollout.make_history`) with this chapter's extra columns, and
-    the solved checks that may end the run (on a copy of the env, so they do not
-    advance the training env's generator)."""
+    the early-stop checks that may end the run (on a copy of the env, so they do not
+    advance the training env's generator), with every step they play counted."""
 
-    def __init__(self, cfg: Any, env: Any) -> None:
-        self.cfg = cfg
+    def __init__(self, cfg: Any, env: Any, seed: int, on_solved: Any = None) -> None:
+        self.cfg, self.seed, self.on_solved = cfg, seed, on_solved
         self.check_env = copy.deepcopy(env) if cfg.solve_score is not None else None
+        self.bound = return_bound(env)
         self.last_check = -cfg.check_every
+        self.n_checks, self.steps, self.eval_steps = 0, 0, 0
+        self.stop_steps: int | None = None
+        self.stop_eval_steps: int | None = None
         self.start = time.perf_counter()
         self.returns: list[float] = []
         self.lengths: list[int] = []
@@ -717,18 +553,40 @@ class _EpisodeLog:
         self.time_s: list[float] = []
 
     def end_episode(self, agent, episode, ret, length, terminated, truncated) -> bool:
-        """Record a finished training episode; True when the solved check that
-        it triggered passed (the run then stops)."""
-        cfg, check, solved = self.cfg, math.nan, False
+        """Record a finished training episode; True when the run should stop: the
+        check it triggered passed (and no ``on_solved`` asks to go on) or the
+        budget is spent."""
+        cfg, check = self.cfg, math.nan
+        self.steps += int(length)
         if (
             self.check_env is not None
+            and self.stop_steps is None
             and ret >= cfg.solve_score
             and episode - self.last_check >= cfg.check_every
         ):
             self.last_check = episode
-            check, solved = _solved_check(agent, self.check_env, cfg)
+            check = self._check(agent)
         self._add(ret, length, terminated, truncated, check)
-        return solved
+        passed_now = self.stop_steps == self.steps and not math.isnan(check)
+        if passed_now and self.on_solved is None:
+            return True
+        if passed_now:
+            self.on_solved(agent)
+        return self.steps >= cfg.max_steps
+
+    def _check(self, agent: Any) -> float:
+        """One early-stop check (:func:`rlbook.evaluation.solved_check`); returns
+        the mean return of the episodes it played."""
+        cfg = self.cfg
+        seeds = check_seeds(self.seed, self.n_checks, cfg.check_episodes)
+        self.n_checks += 1
+        ev = solved_check(
+            agent, self.check_env, seeds, cfg.solve_score, max_return=self.bound
+        )
+        self.eval_steps += ev.steps
+        if ev.solved(cfg.solve_score, cfg.check_episodes):
+            self.stop_steps, self.stop_eval_steps = self.steps, self.eval_steps
+        return ev.mean_return
 
     def _add(self, ret, length, terminated, truncated, check) -> None:
         self.returns.append(float(ret))
@@ -738,8 +596,13 @@ class _EpisodeLog:
         self.check_return.append(float(check))
         self.time_s.append(time.perf_counter() - self.start)
 
-    def history(self) -> pd.DataFrame:
-        return make_history(
+    def history(self, steps: int | None = None) -> pd.DataFrame:
+        """The history, its ``attrs`` holding the run's counts: ``env_steps``
+        (training, ``steps`` when a budget cut an unfinished episode),
+        ``eval_steps`` (checks), ``total_env_steps``, ``stopped_early``,
+        ``stop_env_steps`` / ``stop_eval_steps`` (at the passing check; None
+        when none passed) and ``early_stop_checks``."""
+        h = make_history(
             self.returns,
             self.lengths,
             self.terminated,
@@ -747,6 +610,17 @@ class _EpisodeLog:
             check_return=self.check_return,
             time_s=self.time_s,
         )
+        env_steps = self.steps if steps is None else int(steps)
+        h.attrs.update(
+            stopped_early=self.stop_steps is not None,
+            env_steps=env_steps,
+            eval_steps=self.eval_steps,
+            total_env_steps=env_steps + self.eval_steps,
+            stop_env_steps=self.stop_steps,
+            stop_eval_steps=self.stop_eval_steps,
+            early_stop_checks=self.n_checks,
+        )
+        return h
 
 
 @dataclass(frozen=True)
@@ -758,20 +632,20 @@ class _PGConfig:
     lr: float = 0.01
     policy: str = "linear"
     hidden: tuple[int, ...] = (32,)
-    normalize: bool = True
+    normalize: str = "none"
     critic_hidden: tuple[int, ...] = (32,)
     critic_lr: float = 0.01
     max_episodes: int = 3000
-    max_steps: int = 500_000
-    solve_score: float | None = 475.0
-    check_episodes: int = 50
+    max_steps: int = 100_000
+    solve_score: float | None = SOLVED_RETURN
+    check_episodes: int = SOLVED_EPISODES
     check_every: int = 10
 
     def __post_init__(self) -> None:
         check_unit(self.gamma, "gamma")
         check_number(self.lr, "lr", low=0.0, open_low=True)
         check_choice(self.policy, "policy", ("linear", "mlp"))
-        check_bool(self.normalize, "normalize")
+        check_choice(self.normalize, "normalize", ("none", "episode"))
         check_widths(self.hidden, "hidden", allow_empty=True)
         check_widths(self.critic_hidden, "critic_hidden", allow_empty=True)
         check_number(self.critic_lr, "critic_lr", low=0.0, open_low=True)
@@ -779,14 +653,14 @@ class _PGConfig:
         check_int(self.max_steps, "max_steps", low=1)
         if self.solve_score is not None:
             check_number(self.solve_score, "solve_score")
-        check_int(self.check_episodes, "check_episodes", low=1)
+        check_int(self.check_episodes, "check_episodes", low=1, high=SEEDS_PER_CHECK)
         check_int(self.check_every, "check_every", low=1)
 
 
 @dataclass(frozen=True)
 class ReinforceConfig(_PGConfig):
-    """Settings of :func:`train_reinforce`; the defaults are the tuned ones
-    (``benchmarks/bench_pg.py``: CartPole-v1, seeds 0-4).
+    """Settings of :func:`train_reinforce`; the defaults were tuned on CartPole-v1
+    seeds 0-4 (seeds 5-9 of ``data/pg_summary.csv`` are held out).
 
     Attributes
     ----------
@@ -798,29 +672,44 @@ class ReinforceConfig(_PGConfig):
         Logits linear in the observation, or an MLP with ``hidden`` layers (tanh).
     hidden : tuple of int
         Hidden widths of the MLP policy.
-    baseline : {"none", "mean", "value"}
-        Subtracted from the returns to go: nothing, a running mean of the returns
-        to go seen so far, or a learned value function ``V(s)`` (an MLP critic
-        with ``critic_hidden`` layers fitted to the returns by Adam at
-        ``critic_lr``; it also bootstraps the returns of a truncated episode).
-    normalize : bool
-        Standardise each episode's weights (subtract their mean, divide by their
-        standard deviation) before the update: a per-episode baseline and a step
-        size that does not grow with the returns.
+    baseline : {"mean", "none", "value"}
+        Subtracted from the returns to go: a running mean of the returns to go of
+        the *earlier* episodes (the default; it does not depend on this episode's
+        actions, so the update stays unbiased), nothing, or a learned value
+        function ``V(s)`` (an MLP critic with ``critic_hidden`` layers fitted to
+        the returns by Adam at ``critic_lr``; it also bootstraps the returns of a
+        truncated episode).
+    normalize : {"none", "episode"}
+        ``"episode"`` standardises each episode's weights by their own mean and
+        standard deviation before the update. That is a baseline computed from the
+        episode's own actions: the update is biased (on
+        :class:`rlbook.envs.TwoStepMDP` it points the wrong way, chapter 6), so the
+        default is ``"none"``; Adam already makes the step size independent of the
+        returns' scale.
     mean_decay : float
         Decay of the running-mean baseline, ``b <- d b + (1 - d) mean(G)``.
     max_episodes, max_steps : int
-        Training budget (episodes; environment steps).
+        Training budget (episodes; environment steps). The last episode may end
+        past ``max_steps``.
     solve_score : float or None
-        Stop once each of ``check_episodes`` greedy check episodes returns at
-        least this (475 is CartPole-v1's "solved" mean); None: use the whole
-        budget. A check runs after a training episode whose return reaches
-        ``solve_score``, at most once every ``check_every`` episodes, and gives up
-        at its first failing episode. Its steps are evaluation, not training, and
-        are not counted in ``step``.
+        Stop once a check passes: ``check_episodes`` greedy episodes on the
+        check seeds of :func:`rlbook.evaluation.check_seeds` with a mean return of
+        at least ``solve_score`` (475 over 100: the protocol's "solved"); None: no
+        checks, use the whole budget. A check runs after a training episode whose
+        return reaches ``solve_score``, at most once every ``check_every``
+        episodes, and gives up once the mean is out of reach. Its steps are
+        evaluation, not training: counted in ``history.attrs["eval_steps"]``, not
+        in ``step``.
+
+    Notes
+    -----
+    Without a critic, an episode cut by the 500-step time limit is treated as if
+    it had terminated: its returns to go stop at the cut, which undervalues the
+    late states (time-limit bias, Pardo et al. 2018). ``baseline="value"``
+    bootstraps the cut from the critic instead.
     """
 
-    baseline: str = "none"
+    baseline: str = "mean"
     mean_decay: float = 0.9
 
     def __post_init__(self) -> None:
@@ -831,20 +720,26 @@ class ReinforceConfig(_PGConfig):
 
 @dataclass(frozen=True)
 class ActorCriticConfig(_PGConfig):
-    """Settings of :func:`train_actor_critic`; the defaults are the tuned ones.
+    """Settings of :func:`train_actor_critic`; the defaults were tuned on
+    CartPole-v1 seeds 0-4.
 
     Attributes
     ----------
-    gamma, lr, policy, hidden, normalize, max_episodes, max_steps, solve_score,
+    gamma, lr, policy, hidden, max_episodes, max_steps, solve_score,
     check_episodes, check_every
         As in :class:`ReinforceConfig`.
+    normalize : {"none", "episode"}
+        ``"episode"`` standardises the advantages of each update (one episode, or
+        one ``n_steps`` segment) by their own mean and standard deviation: biased,
+        as for REINFORCE, and with ``n_steps=2`` every weight becomes +-1. Default
+        ``"none"``.
     lam : float
         GAE's λ: 0 weights each action by the one-step TD error, 1 by the Monte
         Carlo advantage ``G_t - V(s_t)``.
     n_steps : int or None
         Update after every ``n_steps`` environment steps (and at the end of each
-        episode); None: once per episode. ``n_steps=1, lam=0`` is the classic
-        one-step actor-critic.
+        episode); None (the default): once per episode. ``n_steps=1, lam=0`` is
+        the classic one-step actor-critic.
     critic_hidden : tuple of int
         Hidden widths of the critic ``V(s)``, an :class:`rlbook.nn.MLP` (tanh).
     critic_lr : float
@@ -868,6 +763,10 @@ def _start(cfg: Any, env: Any, seed: Any) -> tuple:
     weights drawn from ``rng``), the agent acting with it (its draws continue
     ``rng``) and the policy's Adam optimiser."""
     seed = check_seed(seed)
+    if seed >= MAX_RUN_SEED:
+        raise ValueError(
+            f"seed must be below {MAX_RUN_SEED} (disjoint check seeds), got {seed}"
+        )
     n_features, n_actions = check_feature_env(env)
     rng = np.random.default_rng(seed)
     if cfg.policy == "linear":
@@ -923,21 +822,13 @@ def _standardize(w: np.ndarray) -> np.ndarray:
     return (w - w.mean()) / (w.std() + 1e-8)
 
 
-def _solved_check(agent: Any, check_env: Any, cfg: Any) -> tuple[float, bool]:
-    """Greedy episodes from seeds ``CHECK_SEED, CHECK_SEED + 1, ...``, stopping at
-    the first whose return is below ``solve_score``: solved when all
-    ``check_episodes`` of them reach it. Returns the mean return of the episodes
-    played and whether the policy counts as solved."""
-    returns = []
-    for i in range(cfg.check_episodes):
-        returns.append(run_episode(agent, check_env, CHECK_SEED + i).episode_return)
-        if returns[-1] < cfg.solve_score:
-            return float(np.mean(returns)), False
-    return float(np.mean(returns)), True
-
-
 def train_reinforce(
-    env: Any, config: ReinforceConfig | None = None, *, seed: int = 0, **overrides: Any
+    env: Any,
+    config: ReinforceConfig | None = None,
+    *,
+    seed: int = 0,
+    on_solved: Any = None,
+    **overrides: Any,
 ) -> TrainingRun:
     """REINFORCE: after each episode, one gradient-ascent step on
     :math:`\\sum_t \\nabla \\log \\pi(a_t \\mid s_t)\\,(G_t - b(s_t))`.
@@ -951,8 +842,10 @@ def train_reinforce(
 
     The whole episode's update is one batched product (``X^T [w (E - Pi)]`` for the
     linear policy), not a loop over its steps. The factor :math:`\\gamma^t` of the
-    exact gradient is dropped, as almost every implementation does: it would
-    make late steps count for nothing.
+    exact gradient is dropped, as almost every implementation does (at
+    :math:`\\gamma = 0.99`, :math:`\\gamma^{500} \\approx 0.007` would silence late
+    steps); the update is then not the gradient of any objective (Nota & Thomas,
+    2020), neither the discounted nor the undiscounted return.
 
     Parameters
     ----------
@@ -962,7 +855,12 @@ def train_reinforce(
         Default: ``ReinforceConfig()``, the tuned settings.
     seed : int
         Seeds the agent's generator, the initial weights and the first
-        ``env.reset(seed=seed)``; later episodes continue the env's generator.
+        ``env.reset(seed=seed)``; later episodes continue the env's generator
+        (the checks play a copy of the env on their own seeds). At most 999.
+    on_solved : callable, optional
+        None: the first passing check ends the run. Otherwise ``on_solved(agent)``
+        is called then and training goes on, without more checks, to the budget
+        (see :func:`rlbook.evaluation.two_views`).
     **overrides
         Fields of :class:`ReinforceConfig` to change, e.g. ``baseline="value"``.
 
@@ -972,8 +870,11 @@ def train_reinforce(
         ``agent`` (a :class:`PolicyGradientAgent`) and ``history``, one row per
         episode: ``episode``, ``step`` (cumulative training env steps), ``return``,
         ``length``, ``terminated``, ``truncated``, ``check_return`` (mean greedy
-        return of a solved-check after that episode, NaN if none ran) and
-        ``time_s`` (wall-clock seconds since the start).
+        return of the episodes of a check after that episode, NaN if none ran) and
+        ``time_s`` (wall-clock seconds since the start). ``history.attrs`` holds
+        the counts: ``env_steps``, ``eval_steps`` (checks), ``total_env_steps``,
+        ``stopped_early``, ``stop_env_steps``, ``stop_eval_steps``,
+        ``early_stop_checks``.
 
     Raises
     ------
@@ -996,8 +897,7 @@ def train_reinforce(
     if cfg.baseline == "value":
         critic, critic_opt = _make_critic(cfg, n_features, rng)
     mean_baseline = 0.0
-    log = _EpisodeLog(cfg, env)
-    steps = 0
+    log = _EpisodeLog(cfg, env, seed, on_solved)
 
     obs, _ = env.reset(seed=seed)
     for episode in range(cfg.max_episodes):
@@ -1019,16 +919,12 @@ def train_reinforce(
             mean_baseline = d * mean_baseline + (1 - d) * G.mean()
         else:
             weights = G
-        if cfg.normalize:
+        if cfg.normalize == "episode":  # biased: a baseline from this episode
             weights = _standardize(weights)
         _ascent_step(opt, policy.grad_log_prob(X, actions, weights))
 
-        steps += len(rewards)
         ret = float(sum(rewards))
-        solved = log.end_episode(
-            agent, episode, ret, len(rewards), terminated, truncated
-        )
-        if solved or steps >= cfg.max_steps:
+        if log.end_episode(agent, episode, ret, len(rewards), terminated, truncated):
             break
     return TrainingRun(agent, log.history())
 
@@ -1038,6 +934,7 @@ def train_actor_critic(
     config: ActorCriticConfig | None = None,
     *,
     seed: int = 0,
+    on_solved: Any = None,
     **overrides: Any,
 ) -> TrainingRun:
     """Advantage actor-critic with GAE(λ): a softmax actor and an MLP critic.
@@ -1069,7 +966,7 @@ def train_actor_critic(
     seed, rng, n_features, policy, agent, opt = _start(cfg, env, seed)
     critic, critic_opt = _make_critic(cfg, n_features, rng)
     segment = math.inf if cfg.n_steps is None else cfg.n_steps
-    log = _EpisodeLog(cfg, env)
+    log = _EpisodeLog(cfg, env, seed, on_solved)
     steps = 0
 
     obs, _ = env.reset(seed=seed)
@@ -1085,7 +982,7 @@ def train_actor_critic(
             V_next[-1] = 0.0
         A = gae(rewards, V[:-1], V_next, terminated, cfg.gamma, cfg.lam)
         _fit_critic(critic, critic_opt, X[:-1], A + V[:-1])
-        weights = _standardize(A) if cfg.normalize else A
+        weights = _standardize(A) if cfg.normalize == "episode" else A
         _ascent_step(opt, policy.grad_log_prob(X[:-1], actions, weights))
 
         steps += len(rewards)
@@ -1095,15 +992,12 @@ def train_actor_critic(
             if steps >= cfg.max_steps:
                 break
             continue
-        solved = log.end_episode(
-            agent, episode, ep_return, ep_length, terminated, truncated
-        )
-        if solved or steps >= cfg.max_steps:
+        if log.end_episode(agent, episode, ep_return, ep_length, terminated, truncated):
             break
         episode += 1
         ep_return, ep_length = 0.0, 0
         obs, _ = env.reset()
-    return TrainingRun(agent, log.history())
+    return TrainingRun(agent, log.history(steps))
 
 
 #: seeds of the final greedy evaluation of a trained agent (chapter 6, the benchmark

@@ -17,8 +17,10 @@ from rlbook.dqn import (
     DQNAgent,
     DQNConfig,
     ReplayBuffer,
+    _batches,
     train_dqn,
 )
+from rlbook.evaluation import CHECK_SEED, RUN_COLUMNS, check_seeds
 
 
 class ConstantEnv(gym.Env):
@@ -385,23 +387,115 @@ def test_train_errors():
 
 
 def test_experiment_variants_and_rows():
-    from rlbook.experiments.dqn import (
-        CURVE_COLUMNS,
-        SUMMARY_COLUMNS,
-        run,
-        variant_config,
-    )
+    from rlbook.experiments.dqn import CURVE_COLUMNS, run, variant_config
 
     assert variant_config("double_dqn") == DQNConfig()
     assert variant_config("dqn").double_dqn is False
     assert variant_config("no_replay").replay is False
+    assert variant_config("small_buffer").buffer_size == 256
     assert variant_config("no_target").target_network is False
     assert variant_config("mse", total_steps=7).loss == "mse"
     with pytest.raises(ValueError, match="variant must be one of"):
         variant_config("rainbow")
     frames = run(seed=0, variant="no_target", total_steps=300)
     assert tuple(frames["curves"].columns) == CURVE_COLUMNS
-    assert tuple(frames["summary"].columns) == SUMMARY_COLUMNS
+    assert tuple(frames["summary"].columns) == RUN_COLUMNS
     row = frames["summary"].iloc[0]
     assert row["variant"] == "no_target" and row["env_steps"] == 300
+    assert row["final_env_steps"] == 300 and not row["stopped"]
+    assert row["total_env_steps"] == row["env_steps"] + row["eval_steps"]
+    assert row["final_total_env_steps"] == 300 + row["final_eval_steps"]
+    assert not row["held_out"]
     assert (frames["curves"]["variant"] == "no_target").all()
+
+
+# ------------------------------------------------------------------ the protocol
+
+
+class SeedLog(ConstantEnv):
+    """ConstantEnv recording every reset seed in a list shared by its copies
+    (the checks play a deep copy)."""
+
+    seeds: list = []
+
+    def reset(self, *, seed=None, options=None):
+        type(self).seeds.append(seed)
+        return super().reset(seed=seed, options=options)
+
+
+def test_checks_play_their_own_seeds_and_every_step_counts():
+    SeedLog.seeds = []
+    cfg = dataclasses.replace(
+        FAST, early_stop_return=6.0, early_stop_every=50, early_stop_episodes=3
+    )
+    run = train_dqn(SeedLog(horizon=5, terminate=True), cfg, seed=4)
+    a = run.history.attrs
+    training = [s for s in SeedLog.seeds if s is None or s < CHECK_SEED]
+    checks = [s for s in SeedLog.seeds if s is not None and s >= CHECK_SEED]
+    assert training[0] == 4 and set(training[1:]) == {None}  # one seeded reset
+    expected = [s for k in range(a["early_stop_checks"]) for s in check_seeds(4, k, 3)]
+    assert checks == expected and a["early_stop_checks"] > 5  # never passes (5 < 6)
+    assert a["eval_steps"] == 5 * len(checks) == run.agent.eval_steps
+    assert (
+        a["total_env_steps"]
+        == a["env_steps"] + a["eval_steps"]
+        == 1500 + 5 * len(checks)
+    )
+    assert not a["stopped_early"] and a["stop_env_steps"] is None
+
+
+def test_checks_do_not_change_training_and_on_solved_goes_on():
+    env = ConstantEnv(horizon=5, terminate=True)
+    cfg = dataclasses.replace(
+        FAST, early_stop_return=5.0, early_stop_every=200, early_stop_episodes=2
+    )
+    stopped = train_dqn(env, cfg, seed=0)
+    seen = []
+    going = train_dqn(env, cfg, seed=0, on_solved=seen.append)
+    plain = train_dqn(env, dataclasses.replace(cfg, early_stop_return=None), seed=0)
+    n = len(stopped.history)
+    a, b = stopped.history.attrs, going.history.attrs
+    assert a["stopped_early"] and a["env_steps"] == a["stop_env_steps"] < 1500
+    assert len(seen) == 1 and b["early_stop_checks"] == 1  # no check after the pass
+    assert b["env_steps"] == 1500 and b["stop_env_steps"] == a["env_steps"]
+    assert b["stop_eval_steps"] == a["eval_steps"] == 10
+    assert going.history.iloc[:n].equals(stopped.history)
+    assert going.history.equals(plain.history)  # the checks changed nothing
+    np.testing.assert_array_equal(going.agent.q.flat, plain.agent.q.flat)
+
+
+def test_a_failing_cartpole_check_gives_up_early():
+    env = gym.make("CartPole-v1")
+    cfg = DQNConfig(total_steps=1200, learning_starts=1000, early_stop_every=1000)
+    a = train_dqn(env, cfg, seed=0).history.attrs
+    assert a["early_stop_checks"] == 1 and not a["stopped_early"]
+    assert 0 < a["eval_steps"] < 10 * 500  # far fewer than 100 episodes
+
+
+# ------------------------------------------------------------------ no replay
+
+
+def _filled(n: int) -> ReplayBuffer:
+    buf = ReplayBuffer(1000, obs_dim=1, rng=np.random.default_rng(0))
+    for t in range(n):
+        buf.add([t], 0, 1.0, [t + 1], False, False)
+    return buf
+
+
+def test_no_replay_steps_through_the_fresh_transitions_in_order():
+    cfg = DQNConfig(replay=False, train_every=256, gradient_steps=128, batch_size=64)
+    buf = _filled(600)  # the last 256: transitions 344 .. 599
+    batches = [b.obs[:, 0].astype(int).tolist() for b in _batches(buf, cfg)]
+    assert len(batches) == 128  # as many gradient steps as with replay
+    assert all(len(b) == 64 for b in batches)
+    assert batches[0] == list(range(344, 408)) and batches[1] == list(range(408, 472))
+    assert batches[4] == batches[0]  # the next pass over the same 256
+    counts = np.bincount(np.concatenate(batches), minlength=600)
+    assert set(counts[344:]) == {32} and counts[:344].sum() == 0  # each used 32x
+
+
+def test_replay_and_no_replay_make_the_same_number_of_gradient_steps():
+    buf = _filled(600)
+    for replay in (True, False):
+        cfg = DQNConfig(replay=replay, buffer_size=256)
+        assert sum(1 for _ in _batches(buf, cfg)) == cfg.gradient_steps

@@ -7,13 +7,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from rlbook.envs import TwoStepMDP
+from rlbook.evaluation import CHECK_SEED, RUN_COLUMNS, check_seeds
 from rlbook.pg import (
     ActorCriticConfig,
     LinearSoftmaxPolicy,
     MLPSoftmaxPolicy,
     PolicyGradientAgent,
     ReinforceConfig,
-    TwoStepMDP,
     gae,
     returns_to_go,
     softmax,
@@ -180,7 +181,7 @@ def test_two_step_exact_gradient_matches_finite_differences():
 
 
 @pytest.mark.parametrize("estimator", ["reward_to_go", "full_return"])
-@pytest.mark.parametrize("baseline", [None, "mean", "value"])
+@pytest.mark.parametrize("baseline", [None, "mean", "value", "running"])
 def test_two_step_estimator_is_unbiased(estimator, baseline):
     mdp = TwoStepMDP(gamma=0.9, reward_noise=0.5)
     theta = np.array([[0.3, -0.2], [0.0, 0.5], [-0.4, 0.1]])
@@ -191,14 +192,47 @@ def test_two_step_estimator_is_unbiased(estimator, baseline):
     assert np.all(np.abs(g.mean(axis=0) - mdp.exact_gradient(theta)) < 4 * se + 1e-12)
 
 
-def test_seed_formula_is_biased_in_the_start_state():
+def test_source_text_formula_is_biased_in_the_start_state():
     mdp = TwoStepMDP()
     theta = np.zeros((3, 2))
-    g = mdp.gradient_estimates(theta, 40_000, np.random.default_rng(9), "seed")
+    g = mdp.gradient_estimates(theta, 40_000, np.random.default_rng(9), "same_step")
     se = g.std(axis=0) / np.sqrt(len(g))
     exact = mdp.exact_gradient(theta)
     assert np.all(np.abs(g.mean(axis=0)[0] - exact[0]) > 20 * se[0])
     assert np.sign(g.mean(axis=0)[0, 1]) == -np.sign(exact[0, 1])  # wrong direction
+
+
+def test_default_reinforce_estimator_is_unbiased_over_1e5_episodes():
+    # what train_reinforce does by default: reward to go, a running mean of the
+    # earlier episodes as baseline, no normalisation
+    cfg = ReinforceConfig()
+    assert (cfg.baseline, cfg.normalize) == ("mean", "none")
+    mdp = TwoStepMDP()
+    theta = np.zeros((3, 2))
+    g = mdp.gradient_estimates(
+        theta,
+        200_000,
+        np.random.default_rng(11),
+        "reward_to_go",
+        "running",
+        normalize=cfg.normalize,
+        mean_decay=cfg.mean_decay,
+    )
+    se = g.std(axis=0) / np.sqrt(len(g))
+    assert np.all(np.abs(g.mean(axis=0) - mdp.exact_gradient(theta)) < 3 * se + 1e-12)
+
+
+def test_per_episode_normalisation_points_the_wrong_way():
+    mdp = TwoStepMDP()
+    theta = np.zeros((3, 2))
+    exact = mdp.exact_gradient(theta)[0]  # [-0.0625, +0.0625]
+    rng = np.random.default_rng(12)
+    g = mdp.gradient_estimates(theta, 100_000, rng, normalize="episode").mean(axis=0)
+    np.testing.assert_allclose(g[0], [0.25, -0.25], atol=0.01)  # standardised
+    assert np.all(np.sign(g[0]) == -np.sign(exact))
+    # over a batch the sign is right again (a positive multiple of the gradient)
+    b = mdp.gradient_estimates(theta, 100_000, rng, normalize="batch").mean(axis=0)
+    assert np.all(np.sign(b[0]) == np.sign(exact))
 
 
 def test_baseline_and_returns_to_go_reduce_variance():
@@ -240,7 +274,7 @@ def test_history_columns_and_steps():
     [
         (train_reinforce, {}),
         (train_reinforce, {"baseline": "value"}),
-        (train_reinforce, {"baseline": "mean", "normalize": False, "lr": 0.005}),
+        (train_reinforce, {"baseline": "none", "normalize": "episode"}),
         (train_reinforce, {"policy": "mlp", "lr": 0.005, "max_episodes": 100}),
         (train_actor_critic, {}),
         (train_actor_critic, {"n_steps": 32, "lam": 0.9}),
@@ -260,7 +294,7 @@ def test_one_step_actor_critic_learns():
         n_steps=1,
         lam=0.0,
         lr=0.002,
-        normalize=False,
+        normalize="none",
         max_episodes=60,
         solve_score=None,
     )
@@ -268,11 +302,42 @@ def test_one_step_actor_critic_learns():
     assert r[-30:].mean() > 1.5 * r[:30].mean()
 
 
-def test_training_stops_when_solved():
+def test_training_stops_when_solved_and_counts_every_step():
     run = train_reinforce(gym.make("CartPole-v1"), seed=4)
-    h = run.history
-    assert h["check_return"].iloc[-1] >= 475
-    assert h["check_return"].notna().sum() >= 1
+    h, a = run.history, run.history.attrs
+    assert h["check_return"].iloc[-1] >= 475 and a["stopped_early"]
+    assert a["early_stop_checks"] == h["check_return"].notna().sum() >= 1
+    assert a["env_steps"] == h["step"].iloc[-1] == a["stop_env_steps"]
+    assert a["eval_steps"] >= 100 * 475  # the passing check alone: 100 episodes
+    assert a["total_env_steps"] == a["env_steps"] + a["eval_steps"]
+
+
+class _SeedLog(gym.Wrapper):
+    """Records every reset seed in a list shared by its deep copies."""
+
+    seeds: list = []
+
+    def reset(self, *, seed=None, options=None):
+        type(self).seeds.append(seed)
+        return self.env.reset(seed=seed, options=options)
+
+
+@pytest.mark.parametrize("train", [train_reinforce, train_actor_critic])
+def test_checks_play_their_own_seeds_and_change_nothing(train):
+    _SeedLog.seeds = []
+    kw = {"max_episodes": 40, "solve_score": 20.0, "check_episodes": 3}
+    env = _SeedLog(gym.make("CartPole-v1"))
+    checked = train(env, seed=2, on_solved=lambda agent: None, **kw)
+    plain = train(gym.make("CartPole-v1"), seed=2, **{**kw, "solve_score": None})
+    a = checked.history.attrs
+    assert a["early_stop_checks"] >= 1
+    checks = [s for s in _SeedLog.seeds if s is not None and s >= CHECK_SEED]
+    expected = [s for k in range(a["early_stop_checks"]) for s in check_seeds(2, k, 3)]
+    assert checks[: len(expected)] == expected[: len(checks)]
+    assert [s for s in _SeedLog.seeds if s is None or s < CHECK_SEED][0] == 2
+    cols = ["episode", "step", "return", "length"]
+    assert checked.history[cols].equals(plain.history[cols])
+    assert a["total_env_steps"] == a["env_steps"] + a["eval_steps"]
 
 
 # ------------------------------------------------------------------ errors
@@ -308,7 +373,13 @@ def test_training_stops_when_solved():
         (lambda: ReinforceConfig(baseline="median"), "baseline must be"),
         (lambda: ReinforceConfig(gamma=-0.1), "gamma must be in"),
         (lambda: ReinforceConfig(lr=True), "lr must be a number"),
-        (lambda: ReinforceConfig(normalize="yes"), "normalize must be a bool"),
+        (lambda: ReinforceConfig(normalize=True), "normalize must be one of"),
+        (
+            lambda: TwoStepMDP().gradient_estimates(
+                np.zeros((3, 2)), 5, np.random.default_rng(0), normalize="step"
+            ),
+            "normalize must be one of",
+        ),
         (lambda: ReinforceConfig(policy="cnn"), "policy must be one of"),
         (lambda: ActorCriticConfig(n_steps=0), "n_steps must be an integer >= 1"),
         (lambda: ActorCriticConfig(hidden=[32]), "hidden must be a tuple"),
@@ -335,7 +406,6 @@ def test_errors_name_the_offender(call, match):
 # ------------------------------------------------------------------ experiment
 def test_pg_experiment_writes_both_files(tmp_path, capsys):
     from rlbook import experiments as ex
-    from rlbook.experiments.pg import SUMMARY_COLUMNS
 
     assert ex.EXPERIMENTS["pg"].outputs == {
         "summary": "pg_summary.csv",
@@ -343,13 +413,17 @@ def test_pg_experiment_writes_both_files(tmp_path, capsys):
     }
     args = ["pg", "--seeds", "4", "--variants", "reinforce", "--workers", "1"]
     assert ex.main([*args, "--out-dir", str(tmp_path)]) == 0
-    assert "reinforce: 1/1 solved" in capsys.readouterr().out
+    assert "reinforce: solved 1/1 at the stop" in capsys.readouterr().out
     summary = pd.read_csv(tmp_path / "pg_summary.csv")
     curves = pd.read_csv(tmp_path / "pg_curves.csv")
-    assert tuple(summary.columns) == SUMMARY_COLUMNS
+    assert tuple(summary.columns) == RUN_COLUMNS
     assert tuple(curves.columns[:7]) == ("variant", "seed", *HISTORY_COLUMNS)
-    assert summary["env_steps"].iloc[0] == curves["step"].iloc[-1]
-    assert summary["episodes"].iloc[0] == len(curves)
+    row = summary.iloc[0]
+    assert row["final_env_steps"] == curves["step"].iloc[-1] >= 100_000
+    assert row["stopped"] and row["env_steps"] < row["final_env_steps"]
+    assert row["env_steps"] in set(curves["step"])
+    assert row["total_env_steps"] == row["env_steps"] + row["eval_steps"]
+    assert row["eval_steps"] == row["check_steps"] + 100 * row["stop_eval_return"]
 
 
 def test_run_variant_rejects_unknown_names():

@@ -8,14 +8,24 @@ Importing :mod:`rlbook.envs` registers them with Gymnasium:
 * ``"rlbook/WalkingRobot-v0"`` -- :class:`WalkingRobotEnv` (chapters 1-2);
 * ``"rlbook/CS229CartPole-v0"`` -- :class:`rlbook.envs.cartpole.CS229CartPoleEnv`
   (chapter 7).
+
+:class:`TwoStepMDP` (chapter 6) is not a Gymnasium environment: it samples whole
+episodes in arrays and knows its exact policy gradient.
 """
 
 import gymnasium as gym
 
 from rlbook.envs.gridworld import GridWorldEnv, example_3_5, example_4_1
 from rlbook.envs.robot import WalkingRobotEnv
+from rlbook.envs.two_step import TwoStepMDP
 
-__all__ = ["GridWorldEnv", "WalkingRobotEnv", "example_3_5", "example_4_1"]
+__all__ = [
+    "GridWorldEnv",
+    "TwoStepMDP",
+    "WalkingRobotEnv",
+    "example_3_5",
+    "example_4_1",
+]
 
 _REGISTERED = {
     "rlbook/GridWorld-v0": "rlbook.envs.gridworld:GridWorldEnv",

@@ -1,45 +1,56 @@
-"""DQN on CartPole-v1 over seeds, with ablations (chapter 5; read by chapters 6, 8).
+"""DQN on CartPole-v1 over seeds, with ablations (chapter 5; read by chapter 8).
 
-``python -m rlbook.experiments dqn`` trains every variant on seeds 0-2 with a budget
-of 50 000 env steps per run (in parallel processes) and writes
+``python -m rlbook.experiments dqn --workers 1`` trains every variant on seeds 0-9
+(the defaults were tuned on seeds 0-4; 5-9 are held out) with a budget of 50 000
+training env steps per run and writes
 
 * ``data/dqn_curves.csv``: one row per training episode, columns :data:`CURVE_COLUMNS`;
-* ``data/dqn_summary.csv``: one row per run, columns :data:`SUMMARY_COLUMNS`.
+* ``data/dqn_summary.csv``: one row per run, columns
+  :data:`rlbook.evaluation.RUN_COLUMNS`.
 
 The variants change one thing each in :class:`rlbook.dqn.DQNConfig` (the tuned
-defaults, Double DQN with replay, a target network and the Huber loss):
+defaults, Double DQN with a 50 000-step replay buffer, a target network and the
+Huber loss):
 
-=============  ===============================================================
-``double_dqn``  the defaults
-``dqn``         ``double_dqn=False``: the max over the target network's values
-``no_replay``   ``replay=False``: each gradient step on the latest batch_size steps
-``no_target``   ``target_network=False``: bootstrap from the online network
-``mse``         ``loss="mse"`` instead of Huber
-=============  ===============================================================
+================  ============================================================
+``double_dqn``    the defaults
+``dqn``           ``double_dqn=False``: the max over the target network's values
+``small_buffer``  ``buffer_size=256``: uniform batches from the last 256 steps only
+``no_replay``     ``replay=False``: the same batches' transitions (the last 256
+                  steps) taken in order, consecutive slices, not shuffled
+``no_target``     ``target_network=False``: bootstrap from the online network
+``mse``           ``loss="mse"`` instead of Huber
+================  ============================================================
 
-Every run has the same early-stop rule (the config's); ``eval_return`` is the mean
-return of 20 greedy episodes on seeds ``EVAL_SEED + 100 * seed + i``, played by no
-training run, and ``solved`` is ``eval_return >= 475``.
+``small_buffer`` and ``no_replay`` train on the same transitions with the same
+number of gradient steps; only the correlation within a batch differs. The defaults
+against ``small_buffer`` is what a large buffer's diversity adds.
+
+Every run reports the two views of :func:`rlbook.evaluation.two_views`: at its early
+stop (a check of 100 greedy episodes with mean >= 475) and at the full budget with no
+early stop, each evaluated on 100 greedy episodes of
+:func:`rlbook.evaluation.eval_seeds`; every check and evaluation step is counted.
+No wall-clock seconds are stored: compare learners' times with
+``benchmarks/bench_learners.py``, which interleaves them.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import time
 
 import gymnasium as gym
 import pandas as pd
 
-from rlbook.dqn import EVAL_SEED, EXTRA_COLUMNS, DQNConfig, train_dqn
-from rlbook.experiments import SUMMARY_COLUMNS, Experiment, solved_per_variant
-from rlbook.rollout import HISTORY_COLUMNS, evaluate
-from rlbook.timing import calibration_ms
+from rlbook.dqn import EXTRA_COLUMNS, DQNConfig, train_dqn
+from rlbook.evaluation import RUN_COLUMNS, two_views, views_line
+from rlbook.experiments import Experiment
+from rlbook.rollout import HISTORY_COLUMNS
 
 __all__ = [
     "CURVE_COLUMNS",
     "EXPERIMENT",
-    "SUMMARY_COLUMNS",
+    "RUN_COLUMNS",
     "VARIANTS",
     "run",
     "variant_config",
@@ -51,14 +62,13 @@ CURVE_COLUMNS = ("variant", "seed", *HISTORY_COLUMNS, *EXTRA_COLUMNS)
 VARIANTS: dict[str, dict] = {
     "double_dqn": {},
     "dqn": {"double_dqn": False},
+    "small_buffer": {"buffer_size": 256},
     "no_replay": {"replay": False},
     "no_target": {"target_network": False},
     "mse": {"loss": "mse"},
 }
-EVAL_EPISODES = 20
-SOLVED = 475.0
 #: env-step budget per run of the committed files (DQNConfig's own)
-TOTAL_STEPS = 50_000
+TOTAL_STEPS = DQNConfig().total_steps
 
 
 def variant_config(variant: str, total_steps: int | None = None) -> DQNConfig:
@@ -76,38 +86,20 @@ def variant_config(variant: str, total_steps: int | None = None) -> DQNConfig:
 def run(
     seed: int, variant: str, total_steps: int | None = None
 ) -> dict[str, pd.DataFrame]:
-    """One job: train ``variant`` with ``seed``, evaluate it, return its rows."""
+    """One job: train ``variant`` with ``seed`` for the whole budget, report both
+    views (:func:`rlbook.evaluation.two_views`), return its rows."""
     cfg = variant_config(variant, total_steps)
-    calib = calibration_ms()
-    start = time.perf_counter()
-    result = train_dqn(gym.make("CartPole-v1"), cfg, seed=seed)
-    wall = time.perf_counter() - start
-    score = evaluate(
-        result.agent,
-        gym.make("CartPole-v1"),
-        EVAL_EPISODES,
-        seed=EVAL_SEED + 100 * seed,
-    )
+
+    def train(on_solved):
+        return train_dqn(gym.make("CartPole-v1"), cfg, seed=seed, on_solved=on_solved)
+
+    row, result = two_views(train, lambda: gym.make("CartPole-v1"), seed)
     h = result.history
     curves = h.assign(variant=variant, seed=seed)[list(CURVE_COLUMNS)].copy()
     curves["return"] = curves["return"].map(lambda v: f"{v:.1f}")
     curves["epsilon"] = curves["epsilon"].map(lambda v: f"{v:.4f}")
     curves["loss"] = curves["loss"].map(lambda v: "" if v != v else f"{v:.5g}")
-    summary = pd.DataFrame(
-        [
-            {
-                "variant": variant,
-                "seed": seed,
-                "env_steps": h.attrs["env_steps"],
-                "episodes": len(h),
-                "wall_s": f"{wall:.1f}",
-                "eval_return": f"{score:.1f}",
-                "solved": bool(score >= SOLVED),
-                "calibration_ms": f"{calib:.1f}",
-            }
-        ],
-        columns=list(SUMMARY_COLUMNS),
-    )
+    summary = pd.DataFrame([{"variant": variant, **row}], columns=list(RUN_COLUMNS))
     return {"curves": curves, "summary": summary}
 
 
@@ -121,14 +113,18 @@ def _add_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _summary(frames: dict[str, pd.DataFrame]) -> str:
+    return views_line(frames["summary"])
+
+
 EXPERIMENT = Experiment(
     name="dqn",
     help="DQN on CartPole-v1 over seeds, with ablations (chapter 5)",
     run=run,
     outputs={"curves": "dqn_curves.csv", "summary": "dqn_summary.csv"},
-    default_seeds="0-2",
+    default_seeds="0-9",
     variants=tuple(VARIANTS),
     add_options=_add_options,
-    summary=solved_per_variant,
+    summary=_summary,
     option_names=("total_steps",),
 )

@@ -28,7 +28,7 @@ not terminal: its last transition still bootstraps.
 Conventions
 -----------
 * ``choose_action`` is ε-greedy and breaks ties among the best actions at random, so
-  a table of zeros does not always pick action 0 (the seed text's ``np.argmax`` does).
+  a table of zeros does not always pick action 0 (the source text's ``np.argmax`` does).
 * ``greedy_action`` (used by :func:`rlbook.rollout.evaluate`) is a pure function of
   the table: the best action, ties going to the lowest index as in
   :func:`rlbook.dp.greedy_policy`. It draws no random numbers, so evaluating an agent
@@ -209,7 +209,7 @@ class _TabularAgent:
 
 
 class QLearningAgent(_TabularAgent):
-    """Tabular Q-learning (Watkins, 1989), the seed text's agent corrected.
+    """Tabular Q-learning (Watkins, 1989), the source text's agent corrected.
 
     The update after a transition ``(s, a, r, s')`` is
 
@@ -242,7 +242,7 @@ class QLearningAgent(_TabularAgent):
 
     Examples
     --------
-    The seed text's example: 5 states, 2 actions, one transition ``(0, 1, 10, 3)``.
+    The source text's example: 5 states, 2 actions, one transition ``(0, 1, 10, 3)``.
     Every value starts at 0, so the target is ``10 + 0.9 * 0`` and
     ``Q[0, 1] = 0 + 0.1 * (10 - 0) = 1``.
 

@@ -36,8 +36,14 @@ def lb_einsum(dout, x, W, b):
     )
 
 
+def lb_float32(dout, x, W, b):
+    # in the dtype of the course's networks: relative error about 1e-6
+    d, x, W = (a.astype(np.float32) for a in (dout, x, W))
+    return d @ W.T, x.T @ d, d.sum(axis=0)
+
+
 @pytest.mark.parametrize(
-    "fn", [lb_right, lb_dict, lb_dict_param_names, lb_lists, lb_einsum]
+    "fn", [lb_right, lb_dict, lb_dict_param_names, lb_lists, lb_einsum, lb_float32]
 )
 def test_linear_backward_accepts_right_answers(fn, capsys):
     check_linear_backward(fn)
@@ -60,6 +66,13 @@ def test_linear_backward_accepts_right_answers(fn, capsys):
         (lambda d, x, W, b: (d @ W.T, 2 * x.T @ d, d.sum(0)), "finite differences"),
         (lambda d, x, W, b: (d @ W.T, x.T @ d), "three gradients"),
         (lambda d, x, W, b: {"dW": x.T @ d}, "keys"),
+        (lambda d, x, W, b: {0: d @ W.T, "dW": x.T @ d}, "the keys 0, 'dW'"),
+        (
+            lambda d, x, W, b: tuple(
+                a.astype(np.float16) for a in (d @ W.T, 2 * x.T @ d, d.sum(0))
+            ),
+            "finite differences",
+        ),
     ],
 )
 def test_linear_backward_hints(fn, hint):
@@ -122,7 +135,19 @@ def t_in_place(r, term, q_next, gamma):
     return r
 
 
-@pytest.mark.parametrize("fn", [t_right, t_where, t_list, t_column, t_in_place])
+def t_invert(r, term, q_next, gamma):
+    return r + gamma * ~term * q_next.max(axis=1)
+
+
+def t_zero_terminal(r, term, q_next, gamma):
+    q = q_next.max(axis=1)
+    q[term] = 0.0
+    return r + gamma * q
+
+
+@pytest.mark.parametrize(
+    "fn", [t_right, t_where, t_list, t_column, t_in_place, t_invert, t_zero_terminal]
+)
 def test_dqn_targets_accepts_right_answers(fn, capsys):
     check_dqn_targets(fn)
     assert (
@@ -142,6 +167,10 @@ def test_dqn_targets_accepts_right_answers(fn, capsys):
         (lambda r, t, q, g: r + g * (1 - t) * q[:, 0], "first action"),
         (lambda r, t, q, g: r + g * (1 - t) * q.max(), "should be"),
         (lambda r, t, q, g: r + g * (1 - t)[:, None] * q, r"shape \(5,\)"),
+        (
+            lambda r, t, q, g: r + g * (1 - t) * q.max(axis=1, keepdims=True),
+            "keepdims",
+        ),
         (lambda r, t, q, g: None, "return the array"),
     ],
 )

@@ -95,7 +95,7 @@ def adv_full_return(rewards, baseline, gamma):
     return returns_to_go(rewards, gamma)[0] - np.asarray(baseline)
 
 
-def adv_seed(rewards, baseline, gamma):
+def adv_same_step(rewards, baseline, gamma):
     return np.asarray(rewards) - np.asarray(baseline)
 
 
@@ -103,7 +103,22 @@ def adv_no_baseline(rewards, baseline, gamma):
     return returns_to_go(rewards, gamma)
 
 
-@pytest.mark.parametrize("fn", [adv_right, adv_right_list])
+def adv_shape(rewards, baseline, gamma):
+    # uses rewards.shape and G - b: needs arrays, as the chapter passes them
+    G = np.zeros(rewards.shape)
+    running = 0.0
+    for t in reversed(range(rewards.shape[0])):
+        running = rewards[t] + gamma * running
+        G[t] = running
+    return G - baseline
+
+
+def adv_td_error(rewards, baseline, gamma):
+    b = np.asarray(baseline)
+    return np.asarray(rewards) + gamma * np.append(b[1:], 0.0) - b
+
+
+@pytest.mark.parametrize("fn", [adv_right, adv_right_list, adv_shape])
 def test_baseline_advantage_accepts_right_answers(fn, capsys):
     checks.check_baseline_advantage(fn)
     assert "passed" in capsys.readouterr().out
@@ -114,7 +129,9 @@ def test_baseline_advantage_accepts_right_answers(fn, capsys):
     [
         (adv_added, "subtracted, not added"),
         (adv_full_return, "full return G_0"),
-        (adv_seed, "seed text's formula"),
+        (adv_same_step, "source text's formula"),
+        (adv_td_error, "That is the TD error"),
+        (lambda r, b, g: r * 0.0, "discounted return from step t"),
         (adv_no_baseline, "did not subtract"),
     ],
 )
@@ -206,6 +223,60 @@ def test_actor_critic_update_accepts_right_answers(fn, capsys):
 def test_actor_critic_update_hints(fn, hint):
     with pytest.raises(AssertionError, match=hint):
         checks.check_actor_critic_update(fn)
+
+
+def ac_no_gamma(
+    theta, w, x, a, r, x_next, terminated, gamma, alpha_actor, alpha_critic
+):
+    return ac_returned(
+        theta, w, x, a, r, x_next, terminated, 1.0, alpha_actor, alpha_critic
+    )
+
+
+def ac_zero_on_terminal(
+    theta, w, x, a, r, x_next, terminated, gamma, alpha_actor, alpha_critic
+):
+    d = 0.0 if terminated else _delta(w, x, r, x_next, terminated, gamma)
+    return theta + alpha_actor * d * _grad(theta, x, a), w + alpha_critic * d * x
+
+
+def ac_swapped(*args):
+    theta, w = ac_returned(*args)
+    return w, theta
+
+
+def ac_three(*args):
+    theta, w = ac_returned(*args)
+    return theta, w, 0.0
+
+
+@pytest.mark.parametrize(
+    ("fn", "hint"),
+    [
+        (ac_no_gamma, "gamma is missing"),
+        (ac_zero_on_terminal, "r - V\\(x\\), not 0"),
+        (ac_swapped, r"order \(theta, w\)"),
+        (ac_three, "tuple of 3; return a tuple of 2"),
+    ],
+)
+def test_actor_critic_update_names_the_mistake(fn, hint):
+    with pytest.raises(AssertionError, match=hint) as err:
+        checks.check_actor_critic_update(fn)
+    assert "did not change" not in str(err.value)
+
+
+def test_generic_hints_do_not_print_the_answer():
+    def odd(theta, x, a):
+        return np.ones_like(theta)
+
+    with pytest.raises(AssertionError) as err:
+        checks.check_grad_log_softmax(odd)
+    assert "np.outer" not in str(err.value) and "softmax(x @ theta)" not in str(
+        err.value
+    )
+    with pytest.raises(AssertionError) as err:
+        checks.check_baseline_advantage(lambda r, b, g: np.zeros(len(r)))
+    assert "returns_to_go" not in str(err.value)
 
 
 def test_actor_critic_update_bad_return():

@@ -64,7 +64,7 @@ def q_whole_row(Q, s, a, r, s_next, done, alpha, gamma):
 
 
 def q_seed_typo(Q, s, a, r, s_next, done, alpha, gamma):
-    """The seed text's update: argmax-then-index, no terminal handling."""
+    """The source text's update: argmax-then-index, no terminal handling."""
     best_next = np.argmax(Q[s_next])
     Q[s, a] += alpha * (r + gamma * Q[s_next, best_next] - Q[s, a])
 
@@ -176,7 +176,7 @@ def eg_module_generator(q_row, epsilon, rng):
 
 
 def eg_global_random(q_row, epsilon, rng):
-    """Explores with Python's global random module (as the seed text does)."""
+    """Explores with Python's global random module (as the source text does)."""
     if random.random() < epsilon:
         return random.randrange(len(q_row))
     return int(rng.choice(np.flatnonzero(q_row == np.max(q_row))))

@@ -96,7 +96,7 @@ def test_q_learning_update_by_hand(q_next, reward, gamma, alpha, epsilon, expect
 
 
 def test_seed_example_gives_one():
-    """The seed text's 5-state example: Q[0, 1] = 0.1 * 10 = 1 after one update."""
+    """The source text's 5-state example: Q[0, 1] = 0.1 * 10 = 1 after one update."""
     agent = QLearningAgent(n_states=5, n_actions=2)
     agent.update(0, 1, 10, 3)
     expected = np.zeros((5, 2))

@@ -41,7 +41,7 @@ def _unpack_grads(out: Any) -> tuple[Any, Any, Any]:
                 return tuple(out[k] for k in keys)  # type: ignore[return-value]
         fail(
             "return (dx, dW, db), or a dict with the keys 'dx', 'dW', 'db'; "
-            f"got a dict with keys {sorted(out)}"
+            f"got a dict with the keys {', '.join(map(repr, out))}"
         )
     if isinstance(out, (tuple, list)) and len(out) == 3:
         return out[0], out[1], out[2]
@@ -85,6 +85,14 @@ def _hint_linear(name: str, got: np.ndarray, x, W, dout) -> str:
     return f"{name} disagrees with finite differences of the loss sum(out * dout)"
 
 
+def _tolerance(g: np.ndarray) -> float:
+    """Relative-error tolerance for a gradient of ``g``'s dtype: 1e-6 in float64,
+    100 machine epsilons in a coarser float (1.2e-5 in float32)."""
+    if np.issubdtype(g.dtype, np.floating):
+        return max(1e-6, 100 * float(np.finfo(g.dtype).eps))
+    return 1e-6
+
+
 @checker("Exercise 5.1", "linear_backward")
 def check_linear_backward(student_fn: Callable[..., Any]) -> int:
     """Check ``student_fn(dout, x, W, b) -> (dx, dW, db)``, the backward pass of
@@ -92,7 +100,9 @@ def check_linear_backward(student_fn: Callable[..., Any]) -> int:
     (n_out,), given ``dout = dL/dout`` (batch, n_out).
 
     The answer is compared with centred finite differences of the loss
-    ``L = sum(out * dout)``, whose gradient with respect to ``out`` is ``dout``.
+    ``L = sum(out * dout)``, whose gradient with respect to ``out`` is ``dout``,
+    within a tolerance that follows the answer's dtype: 1e-6 relative error in
+    float64, ``100 * eps`` (about 1.2e-5) in float32, as the course's networks are.
     It may return a tuple/list ``(dx, dW, db)`` or a dict with the keys ``dx``,
     ``dW``, ``db``.
 
@@ -107,26 +117,27 @@ def check_linear_backward(student_fn: Callable[..., Any]) -> int:
     for seed in (0, 1, 2):
         x, W, b, dout = _linear_case(seed)
         out, _ = call(student_fn, dout, x, W, b, names=("dout", "x", "W", "b"))
+        raw = _unpack_grads(out)
         grads = [
-            as_array(g, name)
-            for g, name in zip(_unpack_grads(out), ("dx", "dW", "db"), strict=True)
+            as_array(g, name) for g, name in zip(raw, ("dx", "dW", "db"), strict=True)
         ]
+        tols = [_tolerance(np.asarray(g)) for g in raw]
         params = {"x": x.copy(), "W": W.copy(), "b": b.copy()}
 
         def loss(p=params, dout=dout) -> float:
             return float(np.sum((p["x"] @ p["W"] + p["b"]) * dout))
 
-        for name, key, g in zip(
-            ("dx", "dW", "db"), ("x", "W", "b"), grads, strict=True
+        for name, key, g, tol in zip(
+            ("dx", "dW", "db"), ("x", "W", "b"), grads, tols, strict=True
         ):
             p = params[key]
             if g.shape != p.shape:
                 fail(_hint_linear(name, g, x, W, dout))
             err = gradient_check(loss, {key: p}, {key: g})
-            if err > 1e-6:
+            if err > tol:
                 fail(
                     f"{_hint_linear(name, g, x, W, dout)} (largest relative error "
-                    f"{err:.2g} against centred differences, tolerance 1e-06)"
+                    f"{err:.2g} against centred differences, tolerance {tol:.2g})"
                 )
             n += 1
     return n
@@ -149,7 +160,7 @@ def _target_cases() -> list[tuple]:
     return [
         (r5, np.zeros(5, dtype=bool), q_sq, 0.99, "no terminal step"),
         (r5, term5, q_sq, 0.9, "two terminal steps"),
-        (r5, term5.astype(float), -np.abs(q_sq), 0.5, "0/1 floats, Q < 0"),
+        (r5, term5, -np.abs(q_sq), 0.5, "Q < 0"),
         (r5, np.ones(5, dtype=bool), q_sq, 0.99, "every step terminal"),
         (r6, term6, q_cp, 0.99, "CartPole: the pole falls at the last step"),
     ]
@@ -191,6 +202,17 @@ def _hint_targets(case, got: np.ndarray) -> str:
     )
 
 
+def _is_column_broadcast(case, got: np.ndarray) -> bool:
+    """Is ``got`` the (batch, batch) table a max with keepdims=True gives?"""
+    reward, terminated, q_next, gamma, _ = case
+    mask = 1.0 - np.asarray(terminated, dtype=float)
+    col = q_next.max(axis=1, keepdims=True)
+    return any(
+        np.allclose(got, v)
+        for v in (reward + gamma * mask * col, reward + gamma * mask[:, None] * col)
+    )
+
+
 @checker("Exercise 5.2", "dqn_targets")
 def check_dqn_targets(student_fn: Callable[..., Any]) -> int:
     """Check ``student_fn(reward, terminated, q_next, gamma) -> y``, the DQN targets
@@ -199,9 +221,11 @@ def check_dqn_targets(student_fn: Callable[..., Any]) -> int:
     .. math:: y_i = r_i + \\gamma \\, (1 - \\text{terminated}_i)
               \\max_{a'} \\bar Q(s'_i, a'),
 
-    with ``reward`` (batch,), ``terminated`` (batch,) bool or 0/1, ``q_next``
-    (batch, n_actions) the target network's values of the next states. A list or
-    an array of shape (batch,) or (batch, 1) is accepted.
+    with ``reward`` (batch,) floats, ``terminated`` (batch,) booleans (as the
+    exercise gives them: ``~terminated``, ``np.where(terminated, ...)`` and
+    ``q[terminated] = 0`` all work), ``q_next`` (batch, n_actions) the target
+    network's values of the next states. A list or an array of shape (batch,) or
+    (batch, 1) is accepted.
 
     Examples
     --------
@@ -230,7 +254,13 @@ def check_dqn_targets(student_fn: Callable[..., Any]) -> int:
             got = got[:, 0]
         if got.shape != (n,):
             hint = ""
-            if got.shape == (q_next.shape[1],) or got.shape == (n, q_next.shape[1]):
+            if got.shape == (n, n) and _is_column_broadcast(case, got):
+                hint = (
+                    ": the max kept its axis (keepdims=True gives shape "
+                    f"({n}, 1)), which broadcast against the ({n},) rewards into a "
+                    f"({n}, {n}) table; drop keepdims, or flatten the max"
+                )
+            elif got.shape == (q_next.shape[1],) or got.shape == (n, q_next.shape[1]):
                 hint = (
                     ": take the max over the actions, axis=1 (one value per "
                     "transition), not over the batch"

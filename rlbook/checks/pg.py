@@ -78,7 +78,7 @@ def check_grad_log_softmax(fn: Callable[[Any, Any, int], Any]) -> int:
         if got.shape == want.T.shape and _same(got.T, want):
             hint = (
                 "Your gradient is transposed: it must have theta's shape "
-                "(n_features, n_actions), np.outer(x, e_a - pi)."
+                "(n_features, n_actions), one column per action."
             )
         elif got.shape != want.shape:
             hint = f"The gradient has theta's shape {theta.shape}."
@@ -103,17 +103,23 @@ def check_grad_log_softmax(fn: Callable[[Any, Any, int], Any]) -> int:
                 "it by pi(a|x)."
             )
         else:
-            hint = "Compute pi = softmax(x @ theta), then np.outer(x, e_a - pi)."
+            hint = (
+                "Write log pi(a|x) as z_a - log sum_b exp(z_b) with z = x @ theta "
+                "and differentiate each term with respect to column b of theta."
+            )
         _reject(got, want, what, hint)
     return len(cases)
 
 
 # ------------------------------------------------------------ Exercise 6.2
-def _advantage_cases() -> list[tuple[list, list, float, str]]:
+def _advantage_cases() -> list[tuple[np.ndarray, np.ndarray, float, str]]:
+    """Arrays, as the chapter passes them (``rewards.shape`` and ``G - b`` work).
+    The first case tells the TD error, the same-step reward and G_t - b_t apart;
+    the zero baseline comes after it, where those three would coincide."""
     rng = np.random.default_rng(62)
     cases = [
-        ([1.0, 1.0, 1.0], [0.0, 0.0, 0.0], 0.5, "zero baseline"),
         ([1.0, 1.0, 1.0], [1.5, 1.0, 0.5], 0.5, "a value baseline"),
+        ([1.0, 1.0, 1.0], [0.0, 0.0, 0.0], 0.5, "zero baseline"),
         ([0.0, 0.0, 10.0], [5.0, 5.0, 5.0], 0.9, "a constant baseline"),
         ([2.0], [0.5], 0.99, "one step"),
     ]
@@ -121,13 +127,13 @@ def _advantage_cases() -> list[tuple[list, list, float, str]]:
         T = int(rng.integers(2, 20))
         cases.append(
             (
-                list(rng.normal(size=T)),
-                list(rng.normal(size=T)),
+                rng.normal(size=T),
+                rng.normal(size=T),
                 float(rng.uniform(0.5, 1.0)),
                 "random",
             )
         )
-    return cases
+    return [(np.asarray(r, float), np.asarray(b, float), g, w) for r, b, g, w in cases]
 
 
 @checker("Exercise 6.2", "baseline_advantage")
@@ -155,15 +161,24 @@ def check_baseline_advantage(fn: Callable[[Any, Any, float], Any]) -> int:
                 "Every step got the full return G_0; weight step t by the "
                 "return from t on, G_t (rlbook.pg.returns_to_go)."
             )
+        elif _same(got, r + gamma * np.append(base[1:], 0.0) - base):
+            hint = (
+                "That is the TD error r_t + gamma b_(t+1) - b_t, actor-critic's "
+                "weight; REINFORCE weights step t by the whole return from t on "
+                "minus the baseline."
+            )
         elif _same(got, r - base):
             hint = (
                 "That weights each action by its own step's reward only (the "
-                "seed text's formula); use the return from t on, G_t."
+                "source text's formula); use the return from t on, G_t."
             )
         elif _same(got, base - G):
             hint = "The sign is flipped: A_t = G_t - b_t."
         else:
-            hint = "Compute G = returns_to_go(rewards, gamma), then G - baseline."
+            hint = (
+                "A_t is the discounted return from step t to the end of the "
+                "episode, minus the baseline at step t."
+            )
         _reject(got, want, what, hint)
     return len(cases)
 
@@ -191,7 +206,7 @@ def _ac_cases() -> list[tuple]:
             np.array([1.0, 0.5]),
             np.array([1.0, 2.0]),
             1,
-            1.0,
+            0.5,
             np.array([0.5, 1.0]),
             False,
             0.9,
@@ -242,15 +257,26 @@ def _critic_hint(got_w: np.ndarray, case: tuple, delta: float) -> str:
             "After a terminal transition there is no next state: the TD "
             "error is r - V(x), without gamma * V(x_next)."
         )
+    _, undiscounted_w, _ = _reference_ac(theta, w, x, a, r, x_next, term, 1.0, aa, ac)
+    if gamma != 1.0 and _same(got_w, undiscounted_w) and not term:
+        return (
+            "gamma is missing: the next state's value is discounted, "
+            "delta = r + gamma * V(x_next) - V(x)."
+        )
     if _same(got_w, w - ac * delta * x):
         return (
             "The critic moves V(x) towards the target: w += alpha_critic * delta * x."
         )
+    if _same(got_w, w) and term:
+        return (
+            "On a terminal transition only V(x_next) is dropped: the TD error "
+            "is r - V(x), not 0, and the critic still moves."
+        )
     if _same(got_w, w):
         return "w did not change: update it in place or return it."
     return (
-        "delta = r + gamma * (1 - terminated) * x_next @ w - x @ w; "
-        "then w += alpha_critic * delta * x."
+        "The critic takes one semi-gradient TD(0) step: w moves along the TD "
+        "error times the gradient of V(x) = x @ w."
     )
 
 
@@ -285,8 +311,8 @@ def _actor_hint(
     if _same(got_theta, theta):
         return "theta did not change: update it in place or return it."
     return (
-        "theta += alpha_actor * delta * np.outer(x, e_a - pi) with "
-        "pi = softmax(x @ theta)."
+        "The actor moves theta along the TD error times the gradient of "
+        "log pi(a|x) (Exercise 6.1)."
     )
 
 
@@ -319,6 +345,13 @@ def check_actor_critic_update(fn: Callable[..., Any]) -> int:
             got_theta, got_w = copies[0], copies[1]
         elif isinstance(out, (tuple, list)) and len(out) == 2:
             got_theta, got_w = out
+            if np.shape(got_theta) == w.shape and np.shape(got_w) == theta.shape:
+                fail("you returned (w, theta); return them in the order (theta, w)")
+        elif isinstance(out, (tuple, list)):
+            fail(
+                f"you returned a {type(out).__name__} of {len(out)}; return a "
+                "tuple of 2, (theta, w), or update both in place and return None"
+            )
         else:
             fail(
                 "return (theta, w), or update both arrays in place and return "

@@ -2,9 +2,10 @@
 
 For each seed (default 0-4) trains ``DQNConfig()`` (the tuned defaults) and prints
 the wall time, the training env steps, the env steps of the early-stop checks, the
-episodes, and the greedy evaluation: ``rlbook.rollout.evaluate`` over 20 episodes
-whose seeds (``EVAL_SEED + 100 * seed + i``) are used by no training run and no
-early-stop check. A seed *solves* CartPole-v1 when that evaluation is >= 475.
+episodes, and the greedy evaluation of the protocol (:mod:`rlbook.evaluation`): 100
+episodes on ``eval_seeds(seed)``, used by no training run and no early-stop check.
+A seed *solves* CartPole-v1 when their mean return is >= 475. To compare wall times
+between learners, use ``benchmarks/bench_learners.py`` (interleaved runs).
 
 The bar: at least 4 of 5 seeds solve it within 100 000 env steps with a median wall
 time <= 60 s on a 2-core machine where ``python -m timeit "sum(range(1000000))"``
@@ -31,12 +32,11 @@ import time
 import gymnasium as gym
 import numpy as np
 
-from rlbook.dqn import EVAL_SEED, DQNConfig, train_dqn
-from rlbook.rollout import evaluate
+from rlbook.dqn import DQNConfig, train_dqn
+from rlbook.evaluation import SOLVED_RETURN, eval_seeds, evaluate_greedy
 from rlbook.timing import calibration_line
 
-EVAL_EPISODES = 20
-SOLVED = 475.0
+SOLVED = SOLVED_RETURN
 
 #: rl-baselines3-zoo hyperparams/dqn.yml, CartPole-v1
 SB3_ZOO = dict(
@@ -64,7 +64,7 @@ def parse_seeds(text: str) -> list[int]:
 
 def final_eval(agent, seed: int) -> float:
     env = gym.make("CartPole-v1")
-    return evaluate(agent, env, EVAL_EPISODES, seed=EVAL_SEED + 100 * seed)
+    return evaluate_greedy(agent, env, eval_seeds(seed)).mean_return
 
 
 def run_rlbook(seed: int, config: DQNConfig) -> dict:

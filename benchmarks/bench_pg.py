@@ -2,8 +2,9 @@
 
     python benchmarks/bench_pg.py [--seeds 0-4] [--variants reinforce,actor_critic]
 
-For each variant and seed: wall time, training env steps, episodes and the greedy
-evaluation over 20 unseen episodes (seeds ``rlbook.pg.EVAL_SEED + i``), then the
+For each variant and seed: wall time, the counted steps and the greedy evaluations
+of the protocol (:func:`rlbook.evaluation.two_views`: 100 episodes on
+``eval_seeds(seed)``, at the early stop and after the full budget), then the
 median and the bars (REINFORCE: 5/5 solved, median <= 30 s on the reference machine;
 actor-critic: >= 4/5, median <= 60 s). Also:
 
@@ -15,7 +16,10 @@ actor-critic: >= 4/5, median <= 60 s). Also:
 * BLAS threads (threadpoolctl, when installed): one thread against the default on
   the update's tiny matrices.
 
-Times depend on the machine and its load: the calibration figure
+Each run trains to the full budget (both views), so its wall time is not what an
+early-stopping learner costs: compare learners' times with
+``benchmarks/bench_learners.py``, which interleaves them. Times depend on the
+machine and its load: the calibration figure
 ``python -m timeit "sum(range(1000000))"`` (about 25 ms on the 2-core reference
 machine) is printed beside them.
 """
@@ -25,6 +29,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import sys
+import time
 import timeit
 from pathlib import Path
 
@@ -120,7 +125,7 @@ def dqn_steps() -> dict[int, tuple[int, float, bool]] | None:
         default = next((v for v in ("double_dqn", "default") if v in names), names[0])
         df = df[df["variant"] == default]
     return {
-        int(r.seed): (int(r.env_steps), float(r.wall_s), bool(r.solved))
+        int(r.seed): (int(r.total_env_steps), bool(r.solved_stop))
         for r in df.itertuples()
     }
 
@@ -137,18 +142,21 @@ def main() -> int:
     for variant in args.variants.split(","):
         rows = []
         print(f"\n{variant}")
-        print(" seed   wall_s  env_steps  episodes  eval(20)  solved")
+        print(" seed   wall_s  env_steps  total_steps  eval(100)  solved")
         for s in seeds:
+            start = time.perf_counter()
             row, _ = run_variant(variant, s)
+            row["wall_s"] = time.perf_counter() - start
             rows.append(row)
             print(
                 f"{s:5d} {row['wall_s']:8.2f} {row['env_steps']:10d} "
-                f"{row['episodes']:9d} {row['eval_return']:9.1f}  {row['solved']}",
+                f"{row['total_env_steps']:12d} {row['stop_eval_return']:10.1f}  "
+                f"{row['solved_stop']}",
                 flush=True,
             )
-        solved = sum(r["solved"] for r in rows)
+        solved = sum(r["solved_stop"] for r in rows)
         med = statistics.median(r["wall_s"] for r in rows)
-        med_steps = statistics.median(r["env_steps"] for r in rows)
+        med_steps = statistics.median(r["total_env_steps"] for r in rows)
         line = (
             f"  solved {solved}/{len(rows)}, median {med:.2f} s, {med_steps:.0f} steps"
         )
@@ -162,13 +170,13 @@ def main() -> int:
         print(line)
         results[variant] = rows
     dqn = dqn_steps()
-    print("\nenv steps to solve (training steps at the stopping point):")
+    print("\ntotal env steps (training + checks + evaluation) at the early stop:")
     if dqn is None:
         print("  data/dqn_summary.csv not found: no DQN column")
     header = " seed" + "".join(f"{v:>16s}" for v in results) + ("   dqn" if dqn else "")
     print(header)
     for i, s in enumerate(seeds):
-        cells = "".join(f"{results[v][i]['env_steps']:16d}" for v in results)
+        cells = "".join(f"{results[v][i]['total_env_steps']:16d}" for v in results)
         extra = f"{dqn[s][0]:8d}" if dqn and s in dqn else ""
         print(f"{s:5d}{cells}{extra}")
     print("\nper-step costs (us):")

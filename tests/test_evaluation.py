@@ -86,3 +86,121 @@ def test_gae_truncation_inside_a_batch_does_not_leak():
     assert leak[1] != pytest.approx(A[1])
     with pytest.raises(ValueError, match="truncated must be"):
         gae(r, v, v_next, True, 0.9, 0.8, truncated=[0, 1, 0])
+
+
+# ------------------------------------------------------------------ the check
+
+
+class _Const:
+    """A policy that always pushes the same way."""
+
+    def __init__(self, action):
+        self.action = action
+
+    def greedy_action(self, state):
+        return self.action
+
+
+def test_solved_check_gives_up_once_out_of_reach_with_the_same_verdict():
+    from rlbook.evaluation import return_bound, solved_check
+
+    env = gym.make("CartPole-v1")
+    assert (
+        return_bound(env) == 500.0 and return_bound(gym.make("FrozenLake-v1")) is None
+    )
+    seeds = check_seeds(0, 0)
+    early = solved_check(_Const(0), env, seeds, max_return=500.0)
+    full = solved_check(_Const(0), env, seeds)  # no bound: plays every seed
+    assert full.episodes == 100 and early.episodes < 10
+    assert early.solved() == full.solved() is False
+    assert full.steps == evaluate_greedy(_Const(0), env, seeds).steps
+
+
+def test_solved_check_passes_a_policy_whose_mean_reaches_the_score():
+    from rlbook.evaluation import solved_check
+
+    env = gym.make("CartPole-v1")
+    seeds = check_seeds(0, 0, 5)
+    lengths = evaluate_greedy(_Const(1), env, seeds).lengths
+    ev = solved_check(_Const(1), env, seeds, float(lengths.mean()), max_return=500.0)
+    assert ev.episodes == 5 and ev.solved(float(lengths.mean()), 5)
+
+
+# ------------------------------------------------------------------ intervals
+
+
+def test_iqm_and_bootstrap_interval():
+    from rlbook.evaluation import bootstrap_interval, iqm
+
+    assert iqm([1.0, 2.0, 3.0, 4.0, 100.0, 5.0, 6.0, 7.0]) == 4.5
+    x = np.random.default_rng(0).normal(10.0, 1.0, size=200)
+    for stat in ("median", "mean", "iqm"):
+        point, lo, hi = bootstrap_interval(x, stat)
+        assert lo < point < hi and hi - lo < 0.6  # about 4 standard errors wide
+    assert bootstrap_interval(x) == bootstrap_interval(x)  # seeded
+    assert bootstrap_interval([3.0] * 5) == (3.0, 3.0, 3.0)
+    # coverage: the 95% interval of the mean holds the true mean about 95% of the time
+    rng = np.random.default_rng(1)
+    hits = sum(
+        lo <= 0.0 <= hi
+        for lo, hi in (
+            bootstrap_interval(rng.normal(size=30), "mean", resamples=2000, seed=i)[1:]
+            for i in range(200)
+        )
+    )
+    assert 175 <= hits <= 199
+
+
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda: __import__("rlbook.evaluation").evaluation.iqm([]), "values must be"),
+        (
+            lambda: __import__("rlbook.evaluation").evaluation.bootstrap_interval(
+                [1.0, np.nan]
+            ),
+            "values must be",
+        ),
+        (
+            lambda: __import__("rlbook.evaluation").evaluation.bootstrap_interval(
+                [1.0], "mode"
+            ),
+            "statistic must be",
+        ),
+        (
+            lambda: __import__("rlbook.evaluation").evaluation.bootstrap_interval(
+                [1.0], level=1.0
+            ),
+            "level must lie",
+        ),
+    ],
+)
+def test_interval_errors(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
+
+
+# ------------------------------------------------------------------ two views
+
+
+def test_two_views_counts_every_step():
+    from rlbook.dqn import DQNConfig, train_dqn
+    from rlbook.evaluation import RUN_COLUMNS, two_views
+
+    cfg = DQNConfig(total_steps=1500, learning_starts=500, early_stop_every=500)
+    cfg = __import__("dataclasses").replace(cfg, early_stop_return=10.0)
+
+    def train(on_solved):
+        return train_dqn(gym.make("CartPole-v1"), cfg, seed=6, on_solved=on_solved)
+
+    row, run = two_views(train, lambda: gym.make("CartPole-v1"), 6)
+    assert set(row) == set(RUN_COLUMNS) - {"variant"}
+    assert row["stopped"] and row["held_out"]
+    a = run.history.attrs
+    assert row["env_steps"] == a["stop_env_steps"] < row["final_env_steps"] == 1500
+    assert row["check_steps"] == a["stop_eval_steps"] == a["eval_steps"]
+    assert row["total_env_steps"] == row["env_steps"] + row["eval_steps"]
+    assert row["eval_steps"] == row["check_steps"] + round(
+        100 * row["stop_eval_return"]
+    )
+    assert row["final_total_env_steps"] == 1500 + row["final_eval_steps"]

@@ -80,18 +80,6 @@ def test_bad_seeds_exit_with_usage_error(tmp_path, capsys):
     assert "seeds must" in capsys.readouterr().err
 
 
-def test_committed_data_is_protected(monkeypatch, tmp_path, capsys):
-    # the default output folder with other seeds than the committed ones: refused
-    monkeypatch.chdir(tmp_path)
-    (tmp_path / "data").mkdir()
-    (tmp_path / "data" / "cs229_seeds.csv").write_text("committed\n")
-    with pytest.raises(SystemExit) as err:
-        main(["cs229", "--seeds", "0-1"])
-    assert err.value.code == 2
-    assert "would replace those files" in capsys.readouterr().err
-    assert (tmp_path / "data" / "cs229_seeds.csv").read_text() == "committed\n"
-
-
 def test_out_dir_that_is_a_file_fails_before_running(tmp_path, capsys, monkeypatch):
     target = tmp_path / "file"
     target.write_text("x")

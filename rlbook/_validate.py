@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from typing import Any
 
 import numpy as np
@@ -37,6 +38,12 @@ __all__ = [
 
 def _is_bool(value: Any) -> bool:
     return isinstance(value, (bool, np.bool_))
+
+
+def _is_real(value: Any) -> bool:
+    return not _is_bool(value) and isinstance(
+        value, (int, float, np.integer, np.floating)
+    )
 
 
 def _range_text(low: float | None, high: float | None, open_low: bool) -> str:
@@ -223,11 +230,15 @@ def check_array(
     shape: tuple[int | None, ...] | None = None,
     dtype: Any = float,
     finite: bool = True,
+    allow_empty: bool = True,
 ) -> np.ndarray:
     """``value`` as a numpy array of ``dtype`` with the given ``ndim``/``shape``.
 
     ``shape`` may hold None for a free axis. NaN and infinity are rejected unless
-    ``finite=False``; the message names the first offending index.
+    ``finite=False``; the message names the first offending index. The package's
+    rule on types holds: for a numeric ``dtype``, bools, strings (even ``"1.5"``)
+    and complex numbers are rejected, not converted. ``allow_empty=False``
+    rejects an array with no entries.
 
     Examples
     --------
@@ -237,11 +248,14 @@ def check_array(
     Traceback (most recent call last):
     ...
     ValueError: V must be a 1-D array, got a scalar
+    >>> check_array(["0.5", "0.5"], "p")
+    Traceback (most recent call last):
+    ...
+    ValueError: p must be an array of numbers, got strings: ['0.5', '0.5']
     """
-    try:
-        arr = np.asarray(value, dtype=dtype)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be an array of numbers, got {value!r}") from None
+    arr = _as_typed_array(value, name, np.dtype(dtype))
+    if not allow_empty and arr.size == 0:
+        raise ValueError(f"{name} must not be empty, got shape {arr.shape}")
     if ndim is not None and arr.ndim != ndim:
         got = "a scalar" if arr.ndim == 0 else f"shape {arr.shape}"
         raise ValueError(f"{name} must be a {ndim}-D array, got {got}")
@@ -258,6 +272,32 @@ def check_array(
         where = f"[{', '.join(map(str, bad))}]" if bad else ""
         raise ValueError(f"{name} must be finite, got {name}{where} = {arr[bad]}")
     return arr
+
+
+_KIND_NAMES = {"b": "bools", "c": "complex numbers", "U": "strings", "S": "bytes"}
+
+
+def _as_typed_array(value: Any, name: str, dtype: np.dtype) -> np.ndarray:
+    """``value`` as an array of ``dtype``; a bool, string or complex input for a
+    numeric (or real) ``dtype`` is an error, not a cast."""
+    try:
+        raw = value if isinstance(value, np.ndarray) else np.asarray(value)
+        kind = raw.dtype.kind
+        numeric = dtype.kind in "iuf"
+        if (numeric and kind in "bcUSVMm") or (dtype.kind == "b" and kind in "cUS"):
+            what = _KIND_NAMES.get(kind, f"dtype {raw.dtype}")
+            raise ValueError(f"{name} must be an array of numbers, got {what}")
+        if kind == "O" and not all(_is_real(v) for v in raw.flat):
+            raise ValueError(f"{name} must be an array of numbers, got non-numbers")
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", np.exceptions.ComplexWarning)
+            return raw.astype(dtype, copy=False)
+    except ValueError as err:
+        if str(err).startswith(f"{name} must"):
+            raise ValueError(f"{err}: {value!r}"[:300]) from None
+        raise ValueError(f"{name} must be an array of numbers, got {value!r}") from None
+    except (TypeError, OverflowError, np.exceptions.ComplexWarning):
+        raise ValueError(f"{name} must be an array of numbers, got {value!r}") from None
 
 
 def check_config(

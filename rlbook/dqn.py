@@ -21,6 +21,7 @@ gradients of the loss are the ones written in :mod:`rlbook.nn`.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, fields
 from typing import Any, NamedTuple
@@ -29,10 +30,12 @@ import numpy as np
 import pandas as pd
 
 from rlbook._validate import (
+    check_array,
     check_bool,
     check_choice,
     check_config,
     check_feature_env,
+    check_index,
     check_int,
     check_number,
     check_rng,
@@ -102,6 +105,13 @@ class ReplayBuffer:
         Draws the samples.
     dtype : float32 or float64
         Of observations and rewards.
+    n_actions : int, optional
+        When given, :meth:`add` checks each action is in ``[0, n_actions)``.
+
+    Every transition is checked as it is stored (each observation of shape
+    ``(obs_dim,)``, finite; the action an integer >= 0; the reward a finite
+    number; ``terminated``/``truncated`` bools), so a NaN from the environment
+    stops training at the step it appears instead of spreading into the weights.
 
     Examples
     --------
@@ -121,11 +131,15 @@ class ReplayBuffer:
         *,
         rng: np.random.Generator,
         dtype: Any = np.float32,
+        n_actions: int | None = None,
     ) -> None:
         self.capacity = check_int(capacity, "capacity", low=1)
         self.obs_dim = check_int(obs_dim, "obs_dim", low=1)
         self.rng = check_rng(rng)
-        self.dtype = np.dtype(dtype)
+        self.dtype = _float_dtype(dtype)
+        self.n_actions = (
+            None if n_actions is None else check_int(n_actions, "n_actions", low=1)
+        )
         n = self.capacity
         self.obs = np.zeros((n, self.obs_dim), dtype=self.dtype)
         self.next_obs = np.zeros((n, self.obs_dim), dtype=self.dtype)
@@ -148,7 +162,28 @@ class ReplayBuffer:
         terminated: bool,
         truncated: bool,
     ) -> None:
-        """Store one transition, overwriting the oldest when full."""
+        """Store one transition, overwriting the oldest when full.
+
+        Raises ValueError naming the argument for an observation that is not a
+        finite ``(obs_dim,)`` vector, an action that is not an integer >= 0 (or not
+        below ``n_actions``), a reward that is not a finite number, or a
+        ``terminated``/``truncated`` that is not a bool.
+        """
+        obs, next_obs = (
+            self._check_obs(obs, "obs"),
+            self._check_obs(next_obs, "next_obs"),
+        )
+        if type(action) is not int or action < 0 or self.n_actions is not None:
+            if self.n_actions is None:
+                action = check_int(action, "action", low=0)
+            else:
+                action = check_index(action, self.n_actions, "action")
+        if type(reward) is not float or not math.isfinite(reward):
+            reward = check_number(reward, "reward")
+        if type(terminated) is not bool:
+            terminated = check_bool(terminated, "terminated")
+        if type(truncated) is not bool:
+            truncated = check_bool(truncated, "truncated")
         i = self.pos
         self.obs[i] = obs
         self.next_obs[i] = next_obs
@@ -159,6 +194,17 @@ class ReplayBuffer:
         self.pos = i + 1 if i + 1 < self.capacity else 0
         if self.size < self.capacity:
             self.size += 1
+
+    def _check_obs(self, x: Any, name: str) -> Any:
+        """``x`` if it is a finite observation vector, else a ValueError."""
+        if (
+            type(x) is np.ndarray
+            and x.shape == (self.obs_dim,)
+            and x.dtype.kind == "f"
+            and all(map(math.isfinite, x.tolist()))  # cheapest for a few entries
+        ):
+            return x
+        return check_array(x, name, shape=(self.obs_dim,), dtype=self.dtype)
 
     def _take(self, idx: np.ndarray) -> Batch:
         return Batch(
@@ -172,6 +218,8 @@ class ReplayBuffer:
 
     def sample(self, batch_size: int) -> Batch:
         """``batch_size`` transitions drawn uniformly with replacement."""
+        if type(batch_size) is not int or batch_size < 1:
+            batch_size = check_int(batch_size, "batch_size", low=1)
         if self.size == 0:
             raise ValueError("cannot sample from an empty ReplayBuffer")
         return self._take(self.rng.integers(0, self.size, size=batch_size))
@@ -179,10 +227,23 @@ class ReplayBuffer:
     def latest(self, batch_size: int) -> Batch:
         """The ``batch_size`` most recent transitions, oldest first (what learning
         *without* replay sees: consecutive, correlated steps)."""
+        if type(batch_size) is not int or batch_size < 1:
+            batch_size = check_int(batch_size, "batch_size", low=1)
         if self.size == 0:
             raise ValueError("cannot take from an empty ReplayBuffer")
         k = min(batch_size, self.size)
         return self._take((self.pos - k + np.arange(k)) % self.capacity)
+
+
+def _float_dtype(dtype: Any) -> np.dtype:
+    """float32 or float64 (an integer or bool buffer would truncate observations)."""
+    try:
+        dt = np.dtype(dtype)
+    except TypeError:
+        dt = None
+    if dt is None or dt.type not in (np.float32, np.float64):
+        raise ValueError(f"dtype must be float32 or float64, got {dtype!r}")
+    return dt
 
 
 # --------------------------------------------------------------------------- config
@@ -263,6 +324,14 @@ class DQNConfig:
             check_number(self.early_stop_return, "early_stop_return")
         check_int(self.early_stop_every, "early_stop_every", low=1)
         check_int(self.early_stop_episodes, "early_stop_episodes", low=1)
+        first = (self.learning_starts // self.train_every + 1) * self.train_every
+        if first > self.total_steps:
+            raise ValueError(
+                f"total_steps = {self.total_steps} ends before the first gradient "
+                f"step, at env step {first} (the first multiple of train_every = "
+                f"{self.train_every} after learning_starts = {self.learning_starts}): "
+                "the run would never learn"
+            )
 
     def to_dict(self) -> dict[str, Any]:
         """The fields as a plain dict (for tables and CSV headers)."""
@@ -326,7 +395,15 @@ class DQNAgent:
         return self.epsilon_schedule(self.steps)
 
     def q_values(self, state: Any) -> np.ndarray:
-        """``Q(state, .)`` of the online network, shape (n_actions,)."""
+        """``Q(state, .)`` of the online network, shape (n_actions,); a ValueError
+        for a state that is not a finite ``(obs_dim,)`` vector."""
+        if not (
+            type(state) is np.ndarray
+            and state.shape == (self.obs_dim,)
+            and state.dtype.kind == "f"
+            and all(map(math.isfinite, state.tolist()))
+        ):
+            state = check_array(state, "state", shape=(self.obs_dim,), dtype=self.dtype)
         return self.q.predict(state)
 
     def greedy_action(self, state: Any) -> int:
@@ -358,6 +435,7 @@ class DQNAgent:
         Only the chosen action's output receives a gradient: ``dL/dQ(s, a)`` is the
         loss's derivative for ``a = action`` and 0 for the other actions.
         """
+        obs, action, target = self._check_batch(obs, action, target)
         q, cache = self.q.forward(obs)
         rows = np.arange(len(action))
         loss, dq_sa = self._loss(q[rows, action], target)
@@ -368,6 +446,26 @@ class DQNAgent:
             clip_grad_norm(self._grad, self.config.max_grad_norm)
         self.optimizer.step(self._grad)
         return loss
+
+    def _check_batch(self, obs: Any, action: Any, target: Any) -> tuple:
+        """:meth:`fit`'s arguments checked, one ``isfinite`` pass each: obs a
+        finite (batch, obs_dim) array, action integers in [0, n_actions), target a
+        finite (batch,) array."""
+        obs = check_array(obs, "obs", shape=(None, self.obs_dim), dtype=self.dtype)
+        n = obs.shape[0]
+        if n == 0:
+            raise ValueError("obs must hold at least one transition, got 0")
+        a = np.asarray(action)
+        if a.shape != (n,) or a.dtype.kind not in "iu":
+            raise ValueError(
+                f"action must be {n} integers (one per row of obs), got "
+                f"{a.dtype} of shape {a.shape}"
+            )
+        if a.min() < 0 or a.max() >= self.n_actions:
+            bad = int(a[(a < 0) | (a >= self.n_actions)][0])
+            raise ValueError(f"action {bad} is out of range [0, {self.n_actions - 1}]")
+        target = check_array(target, "target", shape=(n,), dtype=self.dtype)
+        return obs, a, target
 
     def update_target(self) -> None:
         """Hard copy (``tau = 1``) or soft update of the target network."""

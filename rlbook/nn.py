@@ -52,13 +52,20 @@ halves the memory traffic and is what the DQN of chapter 5 trains with.
 
 from __future__ import annotations
 
+import math
+import zipfile
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from rlbook._validate import check_int, check_number, check_rng
+from rlbook._validate import (
+    check_array,
+    check_int,
+    check_number,
+    check_rng,
+)
 
 __all__ = [
     "MLP",
@@ -105,6 +112,34 @@ def _check_same_shape(dout: Any, shape: tuple, where: str, what: str) -> np.ndar
             "(the shape of the forward output)"
         )
     return dout
+
+
+def _check_batch(x: Any, n_in: int, dtype: np.dtype, where: str) -> np.ndarray:
+    """``x`` as a finite (batch, n_in) array of ``dtype``, batch >= 1; numbers only
+    (no bools, strings or complex numbers), else a ValueError naming ``x``."""
+    if type(x) is np.ndarray and x.dtype == dtype and x.ndim == 2:
+        arr = x  # the training fast path: one finiteness check per batch
+        if not np.isfinite(arr).all():
+            arr = check_array(x, f"{where}: x", dtype=dtype)  # names the entry
+    else:
+        arr = check_array(x, f"{where}: x", dtype=dtype)
+    if arr.ndim != 2 or arr.shape[1] != n_in:
+        raise ValueError(
+            f"{where} expects input of shape (batch, {n_in}), got {arr.shape}"
+        )
+    if arr.shape[0] == 0:
+        raise ValueError(f"{where}: x is an empty batch, shape {arr.shape}")
+    return arr
+
+
+def _check_finite(g: np.ndarray, what: str, where: str) -> None:
+    """One ``isfinite`` pass over a gradient vector; names the first bad entry."""
+    if not np.isfinite(g).all():
+        i = int(np.flatnonzero(~np.isfinite(g.reshape(-1)))[0])
+        raise ValueError(
+            f"{where}: {what} must be finite, got entry {i} = {g.reshape(-1)[i]} "
+            "(a NaN or infinite loss or input upstream?)"
+        )
 
 
 # --------------------------------------------------------------------------- layers
@@ -172,13 +207,7 @@ class Linear:
         return {"W": self.W, "b": self.b}
 
     def _check_input(self, x: Any) -> np.ndarray:
-        x = np.asarray(x, dtype=self.dtype)
-        if x.ndim != 2 or x.shape[1] != self.n_in:
-            raise ValueError(
-                f"{self.name} expects input of shape (batch, {self.n_in}), "
-                f"got {x.shape}"
-            )
-        return x
+        return _check_batch(x, self.n_in, self.dtype, self.name)
 
     def forward(self, x: Any) -> tuple[np.ndarray, np.ndarray]:
         """``out = x W + b`` for a batch ``x`` of shape (batch, n_in); the cache is
@@ -384,13 +413,7 @@ class MLP:
         return self.sizes[-1]
 
     def _check_input(self, x: Any) -> np.ndarray:
-        x = np.asarray(x, dtype=self.dtype)
-        if x.ndim != 2 or x.shape[1] != self.sizes[0]:
-            raise ValueError(
-                f"MLP{self.sizes} expects input of shape (batch, {self.sizes[0]}), "
-                f"got {x.shape}"
-            )
-        return x
+        return _check_batch(x, self.sizes[0], self.dtype, f"MLP{self.sizes}")
 
     def forward(self, x: Any) -> tuple[np.ndarray, list]:
         """Run every layer; the cache is the list of the layers' caches."""
@@ -439,9 +462,23 @@ class MLP:
         ``x`` is a batch (batch, n_in), or one example (n_in,), which gives one
         output row (n_out,).
         """
-        x = np.asarray(x, dtype=self.dtype)
-        if x.shape != (self.sizes[0],):
-            x = self._check_input(x)
+        n_in = self.sizes[0]
+        if type(x) is np.ndarray and x.shape == (n_in,) and x.dtype.kind == "f":
+            if not all(map(math.isfinite, x.tolist())):  # cheapest for one state
+                check_array(x, f"MLP{self.sizes}: x")  # raises, naming the entry
+            x = x.astype(self.dtype, copy=False)
+        else:
+            x = check_array(x, f"MLP{self.sizes}: x", dtype=self.dtype)
+            if x.ndim == 1 and x.shape != (n_in,):
+                raise ValueError(
+                    f"MLP{self.sizes} expects one input of shape ({n_in},) or a "
+                    f"batch (batch, {n_in}), got {x.shape}"
+                )
+            x = (
+                self._check_input(x[None, :])[0]
+                if x.ndim == 1
+                else self._check_input(x)
+            )
         acts = self._hidden_act
         for lin, act in zip(self._linear, acts, strict=True):
             x = x @ lin.W
@@ -492,36 +529,79 @@ class MLP:
             self.flat *= 1.0 - tau
             self.flat += tau * other.flat
 
-    def save(self, path: str | Path) -> None:
-        """Write sizes, activation and weights to ``path`` with ``np.savez``."""
-        np.savez(
-            path,
-            sizes=np.array(self.sizes),
-            activation=np.array(self.activation),
-            dtype=np.array(self.dtype.name),
-            **self.params,
-        )
+    def save(self, path: str | Path) -> Path:
+        """Write sizes, activation and weights to ``path`` (``.npz`` is added when
+        missing, as ``np.savez`` does) and return the path written."""
+        path = _npz_path(path, "MLP.save")
+        if path.is_dir():
+            raise ValueError(f"MLP.save: {path} is a folder; give a file name")
+        with open(path, "wb") as f:  # a file object: np.savez adds no suffix
+            np.savez(
+                f,
+                sizes=np.array(self.sizes),
+                activation=np.array(self.activation),
+                dtype=np.array(self.dtype.name),
+                **self.params,
+            )
+        return path
 
     @classmethod
     def load(cls, path: str | Path) -> MLP:
-        """Rebuild a network written by :meth:`save`."""
-        with np.load(path, allow_pickle=False) as data:
-            missing = {"sizes", "activation", "dtype"} - set(data.files)
-            if missing:
-                raise ValueError(
-                    f"MLP.load: {path} is not a saved MLP (missing {sorted(missing)})"
-                )
-            net = cls(
-                [int(n) for n in data["sizes"]],
-                rng=np.random.default_rng(0),
-                activation=str(data["activation"]),
-                dtype=str(data["dtype"]),
-            )
-            for k, p in net.params.items():
-                if k not in data.files or data[k].shape != p.shape:
-                    raise ValueError(f"MLP.load: {path} has no {k} of shape {p.shape}")
-                p[...] = data[k]
+        """Rebuild a network written by :meth:`save` (``.npz`` added when missing).
+
+        Raises ``ValueError("<path> is not a saved MLP (...)")`` for any other file:
+        truncated, corrupt, empty, ``.npy``, text, or with sizes that are not
+        integers or weights that are not finite.
+        """
+        path = _npz_path(path, "MLP.load")
+        if path.is_dir():
+            raise ValueError(f"MLP.load: {path} is a folder, not a saved MLP")
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                return cls._from_arrays(data, path)
+        except (zipfile.BadZipFile, EOFError, OSError, KeyError) as err:
+            if isinstance(err, FileNotFoundError):
+                raise
+            raise ValueError(f"MLP.load: {path} is not a saved MLP ({err})") from None
+        except (ValueError, AttributeError, TypeError) as err:
+            if str(err).startswith("MLP.load"):
+                raise
+            raise ValueError(f"MLP.load: {path} is not a saved MLP ({err})") from None
+
+    @classmethod
+    def _from_arrays(cls, data: Any, path: Path) -> MLP:
+        def bad(why: str) -> ValueError:
+            return ValueError(f"MLP.load: {path} is not a saved MLP ({why})")
+
+        if not isinstance(data, np.lib.npyio.NpzFile):
+            raise bad("not an .npz archive")
+        missing = {"sizes", "activation", "dtype"} - set(data.files)
+        if missing:
+            raise bad(f"missing {sorted(missing)}")
+        sizes = data["sizes"]
+        if sizes.ndim != 1 or sizes.dtype.kind not in "iu":
+            raise bad(f"sizes must be integers, got {sizes.tolist()!r}")
+        net = cls(
+            [int(n) for n in sizes],
+            rng=np.random.default_rng(0),
+            activation=str(data["activation"]),
+            dtype=str(data["dtype"]),
+        )
+        for k, p in net.params.items():
+            if k not in data.files or data[k].shape != p.shape:
+                raise bad(f"no {k} of shape {p.shape}")
+            w = data[k]
+            if w.dtype.kind != "f" or not np.isfinite(w).all():
+                raise bad(f"{k} must hold finite floats")
+            p[...] = w
         return net
+
+
+def _npz_path(path: Any, where: str) -> Path:
+    if not isinstance(path, (str, Path)) or not str(path):
+        raise ValueError(f"{where}: path must be a file name, got {path!r}")
+    path = Path(path)
+    return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
 
 
 # --------------------------------------------------------------------------- Adam
@@ -571,15 +651,7 @@ class Adam:
                 )
         self.params = params
         self.lr = _check_positive(lr, "lr", "Adam")
-        if (
-            not isinstance(betas, (tuple, list))
-            or len(betas) != 2
-            or not all(isinstance(b, (int, float)) and 0 <= b < 1 for b in betas)
-        ):
-            raise ValueError(
-                f"Adam: betas must be two numbers in [0, 1), got {betas!r}"
-            )
-        self.beta1, self.beta2 = float(betas[0]), float(betas[1])
+        self.beta1, self.beta2 = _check_betas(betas)
         self.eps = _check_positive(eps, "eps", "Adam")
         self.t = 0
         self._flat = _tiled_base(params)
@@ -604,19 +676,27 @@ class Adam:
                     "Adam.step: a gradient vector needs parameters that form one "
                     f"vector (MLP.params) of its shape; got {grads.shape}"
                 )
+            _check_finite(grads, "grads", "Adam.step")
             self._step_flat(grads)
             return
+        if not isinstance(grads, Mapping):
+            raise ValueError(
+                "Adam.step: grads must be a dict like params or a gradient vector, "
+                f"got {type(grads).__name__}"
+            )
         if grads.keys() != self.params.keys():
             raise ValueError(
                 f"Adam.step: grads has keys {sorted(grads)}, "
                 f"expected {sorted(self.params)}"
             )
         for k, p in self.params.items():
-            if grads[k].shape != p.shape:
+            if np.shape(grads[k]) != p.shape:
                 raise ValueError(
-                    f"Adam.step: grads[{k!r}] has shape {grads[k].shape}, "
+                    f"Adam.step: grads[{k!r}] has shape {np.shape(grads[k])}, "
                     f"params[{k!r}] has shape {p.shape}"
                 )
+            g = check_array(grads[k], f"Adam.step: grads[{k!r}]", dtype=p.dtype)
+            _check_finite(g, f"grads[{k!r}]", "Adam.step")
         if self._flat is not None:
             o = 0
             for k in self.params:  # gather the gradient into one vector
@@ -660,6 +740,20 @@ class Adam:
         np.divide(m, tmp, out=tmp)
         tmp *= step
         p -= tmp
+
+
+def _check_betas(betas: Any) -> tuple[float, float]:
+    """Two numbers in [0, 1) (Python or numpy floats; no bools, no NaN)."""
+    what = f"Adam: betas must be two numbers in [0, 1), got {betas!r}"
+    if not isinstance(betas, (tuple, list)) or len(betas) != 2:
+        raise ValueError(what)
+    try:
+        b1, b2 = (check_number(b, "betas", low=0) for b in betas)
+    except ValueError:
+        raise ValueError(what) from None
+    if b1 >= 1 or b2 >= 1:
+        raise ValueError(what)
+    return b1, b2
 
 
 def _tiled_base(params: Mapping[str, np.ndarray]) -> np.ndarray | None:
@@ -766,12 +860,20 @@ def clip_grad_norm(
     """
     if isinstance(grads, np.ndarray):
         arrays = [grads]
-    elif isinstance(grads, Mapping):
+    elif isinstance(grads, Mapping) and all(
+        isinstance(g, np.ndarray) for g in grads.values()
+    ):
         arrays = list(grads.values())
     else:
         raise ValueError("clip_grad_norm: grads must be a dict of arrays or an array")
+    if any(g.dtype.kind != "f" for g in arrays):
+        raise ValueError("clip_grad_norm: grads must be float arrays (scaled in place)")
     max_norm = _check_positive(max_norm, "max_norm", "clip_grad_norm")
     norm = float(np.sqrt(sum(float(np.vdot(g, g)) for g in arrays)))
+    if not math.isfinite(norm):  # a NaN or inf entry (or an overflowing square)
+        for g in arrays:
+            _check_finite(g, "grads", "clip_grad_norm")
+        raise ValueError(f"clip_grad_norm: the norm of grads overflows ({norm})")
     if norm > max_norm:
         scale = max_norm / (norm + 1e-12)
         for g in arrays:
@@ -798,6 +900,8 @@ def _check_gradient_inputs(
                 f"(finite differences in float32 are too coarse), got {got}"
             )
     eps = _check_positive(eps, "eps", "gradient_check")
+    if not eps < 1:
+        raise ValueError(f"gradient_check: eps must be < 1, got {eps:g}")
     if grads is None:
         out = f()
         if not (isinstance(out, tuple) and len(out) == 2):
@@ -868,16 +972,37 @@ def gradient_check(
     eps, grads, max_entries = _check_gradient_inputs(
         f, params, grads, eps, max_entries, rng
     )
+    atol = _check_positive(atol, "atol", "gradient_check")
 
-    def loss() -> float:
+    def loss(where: str) -> float:
         out = f()
-        return float(out[0] if isinstance(out, tuple) else out)
+        value = out[0] if isinstance(out, tuple) else out
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"gradient_check: f() must return the loss as a number, got {value!r}"
+            ) from None
+        if not math.isfinite(v):
+            raise ValueError(
+                f"gradient_check: the loss is {v} {where}; a check cannot pass on a "
+                "loss that is not finite"
+            )
+        return v
 
     worst = 0.0
     for k, p in params.items():
         if k not in grads:
             raise ValueError(f"gradient_check: no analytic gradient for {k!r}")
-        g = np.asarray(grads[k], dtype=np.float64)
+        g = check_array(
+            grads[k], f"gradient_check: grads[{k!r}]", dtype=np.float64, finite=False
+        )
+        if not np.isfinite(g).all():
+            i = int(np.flatnonzero(~np.isfinite(g.reshape(-1)))[0])
+            raise ValueError(
+                f"gradient_check: the analytic gradient grads[{k!r}] is not finite "
+                f"(flat entry {i} = {g.reshape(-1)[i]}); a check cannot pass on it"
+            )
         if g.shape != p.shape:
             raise ValueError(
                 f"gradient_check: gradient of {k!r} has shape {g.shape}, "
@@ -891,11 +1016,13 @@ def gradient_check(
             idx = rng.choice(flat.size, size=max_entries, replace=False)
         for i in idx:
             old = flat[i]
-            flat[i] = old + eps
-            up = loss()
-            flat[i] = old - eps
-            down = loss()
-            flat[i] = old
+            try:
+                flat[i] = old + eps
+                up = loss(f"at {k}[{i}] + eps")
+                flat[i] = old - eps
+                down = loss(f"at {k}[{i}] - eps")
+            finally:
+                flat[i] = old
             num = (up - down) / (2 * eps)
             ana = gflat[i]
             err = abs(ana - num) / max(abs(ana), abs(num), atol)

@@ -396,12 +396,12 @@ def test_experiment_variants_and_rows():
     assert variant_config("dqn").double_dqn is False
     assert variant_config("no_replay").replay is False
     assert variant_config("no_target").target_network is False
-    assert variant_config("mse", total_steps=7).loss == "mse"
+    assert variant_config("mse", total_steps=1100).loss == "mse"
     with pytest.raises(ValueError, match="variant must be one of"):
         variant_config("rainbow")
-    frames = run(seed=0, variant="no_target", total_steps=300)
+    frames = run(seed=0, variant="no_target", total_steps=1100)
     assert tuple(frames["curves"].columns) == CURVE_COLUMNS
     assert tuple(frames["summary"].columns) == SUMMARY_COLUMNS
     row = frames["summary"].iloc[0]
-    assert row["variant"] == "no_target" and row["env_steps"] == 300
+    assert row["variant"] == "no_target" and row["env_steps"] == 1100
     assert (frames["curves"]["variant"] == "no_target").all()

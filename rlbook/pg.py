@@ -48,6 +48,7 @@ import numpy as np
 import pandas as pd
 
 from rlbook._validate import (
+    check_array,
     check_bool,
     check_choice,
     check_config,
@@ -242,16 +243,19 @@ def gae(
 
 # ------------------------------------------------------------------ policies
 def _as_batch(x: Any, n_features: int, name: str = "x") -> tuple[np.ndarray, bool]:
-    """``x`` as a (batch, n_features) float array, and whether it was one state."""
-    arr = np.asarray(x, dtype=float)
+    """``x`` as a finite (batch, n_features) float array, and whether it was one
+    state; numbers only (no bools, strings or complex numbers)."""
+    arr = check_array(x, name)
     single = arr.ndim == 1
     if single:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != n_features:
         raise ValueError(
             f"{name} must have shape ({n_features},) or (batch, {n_features}), "
-            f"got {np.shape(x)}"
+            f"got {arr.shape}"
         )
+    if arr.shape[0] == 0:
+        raise ValueError(f"{name} is an empty batch, shape {arr.shape}")
     return arr, single
 
 
@@ -391,7 +395,9 @@ class LinearSoftmaxPolicy(_SoftmaxPolicy):
         """``x @ W + b``: shape (n_actions,) for one state, (batch, n_actions) for
         a batch."""
         if type(x) is np.ndarray and x.shape == (self.n_features,):
-            return x @ self.params["W"] + self.params["b"]  # the acting fast path
+            z = x @ self.params["W"] + self.params["b"]  # the acting fast path
+            if x.dtype.kind == "f" and all(map(math.isfinite, z.tolist())):
+                return z  # finite logits from finite weights: x was finite
         return super().logits(x)
 
     def _forward(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -192,11 +192,33 @@ def test_robot_bad_arguments(kwargs, match):
 
 
 @pytest.mark.parametrize("make", [example_4_1, WalkingRobotEnv])
-def test_step_rejects_bad_actions(make):
+@pytest.mark.parametrize(
+    ("action", "match"),
+    [
+        (7, r"action = 7 is out of range \[0, \d\]"),
+        (-1, r"action = -1 is out of range"),
+        (True, r"action must be an integer in \[0, \d\], got True"),
+        (np.True_, r"action must be an integer"),
+        (1.0, r"action must be an integer in \[0, \d\], got 1.0"),
+        ("1", r"action must be an integer"),
+        (None, r"action must be an integer"),
+    ],
+)
+def test_step_rejects_bad_actions(make, action, match):
     env = make()
     env.reset(seed=0)
-    with pytest.raises(ValueError, match="action must be"):
-        env.step(7)
+    with pytest.raises(ValueError, match=match):
+        env.step(action)
+
+
+@pytest.mark.parametrize("make", [example_3_5, example_4_1, WalkingRobotEnv])
+def test_step_before_reset_raises(make):
+    env = make()
+    with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\)"):
+        env.step(0)
+    env.reset(seed=0)
+    env.step(0)  # fine once reset
+    assert env.step(np.int64(0))[0] in range(env.observation_space.n)
 
 
 def test_cs229_cartpole_is_registered():

@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from rlbook._validate import check_int, check_number
+from rlbook._validate import check_index, check_int, check_number
 from rlbook.mdp import TabularMDP
 
 __all__ = [
@@ -127,6 +127,7 @@ class GridWorldEnv(gym.Env):
         self.P = self._build_model()
         self.s = int(self.start_states[0])
         self._t = 0
+        self._started = False  # step() needs a reset() first, as Gymnasium's
 
     # ----------------------------------------------------------------- cells
     def _check_teleports(
@@ -237,12 +238,14 @@ class GridWorldEnv(gym.Env):
         super().reset(seed=seed)
         self.s = int(self.np_random.choice(self.start_states))
         self._t = 0
+        self._started = True
         return self.s, {}
 
     def step(self, action: Any) -> tuple[int, float, bool, bool, dict[str, Any]]:
-        if not self.action_space.contains(action):
-            raise ValueError(f"action must be in 0..3, got {action!r}")
-        ((_, s_next, reward, terminated),) = self.P[self.s][int(action)]
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        action = check_index(action, 4, "action")  # a bool is not an action
+        ((_, s_next, reward, terminated),) = self.P[self.s][action]
         self.s = int(s_next)
         self._t += 1
         truncated = (

@@ -82,6 +82,7 @@ class WalkingRobotEnv(gym.Env):
         self.P = self._build_model()
         self.s = self.start
         self._t = 0
+        self._started = False  # step() needs a reset() first, as Gymnasium's
 
     def _land(self, y: int, reward: float) -> tuple[int, float, bool]:
         if 0 <= y < self.width:
@@ -112,12 +113,14 @@ class WalkingRobotEnv(gym.Env):
         super().reset(seed=seed)
         self.s = self.start
         self._t = 0
+        self._started = True
         return self.s, {}
 
     def step(self, action: Any) -> tuple[int, float, bool, bool, dict[str, Any]]:
-        if not self.action_space.contains(action):
-            raise ValueError(f"action must be 0, 1 or 2, got {action!r}")
-        outcomes = self.P[self.s][int(action)]
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        action = check_index(action, 3, "action")  # a bool is not an action
+        outcomes = self.P[self.s][action]
         i = 0
         if len(outcomes) > 1:
             i = int(self.np_random.choice(len(outcomes), p=[o[0] for o in outcomes]))

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from rlbook._validate import check_array, check_int, check_number
+from rlbook._validate import check_array, check_bool, check_int, check_number
 from rlbook.mdp import TabularMDP, as_policy_matrix, uniform_random_policy
 
 __all__ = [
@@ -503,11 +503,17 @@ def greedy_policy(mdp: TabularMDP, V: Any) -> np.ndarray:
 def optimal_actions(Q: Any, atol: float = 1e-6) -> np.ndarray:
     """Boolean ``(S, A)`` mask of the actions within ``atol`` of ``max_a Q(s, a)``.
 
-    Used to draw every tied optimal action (Sutton & Barto Figure 3.5).
+    Used to draw every tied optimal action (Sutton & Barto Figure 3.5). ``Q`` must
+    be finite and non-empty (a NaN row has no maximum) and ``atol`` a finite
+    number >= 0.
+
+    >>> optimal_actions([[1.0, 1.0 - 1e-9, 0.0]]).tolist()
+    [[True, True, False]]
     """
-    Q = np.asarray(Q, dtype=float)
+    Q = check_array(Q, "Q", allow_empty=False)
     if Q.ndim != 2:
         raise ValueError(f"Q must have shape (S, A), got {Q.shape}")
+    atol = check_number(atol, "atol", low=0)
     return Q >= Q.max(axis=1, keepdims=True) - atol
 
 
@@ -591,6 +597,7 @@ def iterative_policy_evaluation(
     """
     mdp = _check_mdp(mdp)
     pi = as_policy_matrix(mdp, policy)
+    in_place = check_bool(in_place, "in_place")  # 'no' is truthy: not a bool
     tol, max_iter = _check_tol(tol, max_iter)
     P_pi, r_pi = mdp.policy_model(pi, zero_terminal=True)
     _check_proper(mdp, P_pi)

@@ -210,6 +210,8 @@ class LinearSchedule:
         check_int(self.steps, "steps", low=1)
 
     def __call__(self, k: int) -> float:
+        if type(k) is not int:  # NaN, a float or a bool would give a wrong epsilon
+            k = check_int(k, "k")
         frac = min(max(k, 0) / self.steps, 1.0)
         return float(self.start + (self.end - self.start) * frac)
 
@@ -234,4 +236,6 @@ class ExponentialSchedule:
         check_unit(self.decay, "decay", open_low=True)
 
     def __call__(self, k: int) -> float:
+        if type(k) is not int:
+            k = check_int(k, "k")
         return float(max(self.end, self.start * self.decay ** max(k, 0)))

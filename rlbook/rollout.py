@@ -20,7 +20,7 @@ environment randomness as long as they act alike.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
 from typing import Any, NamedTuple, Protocol
@@ -473,8 +473,9 @@ def train_seeds(
     Raises
     ------
     ValueError
-        No seeds, repeated or negative seeds, ``workers`` < 1, or a ``train_fn``
-        that does not return a TrainingRun.
+        ``train_fn`` or ``make_env`` not callable, ``seeds`` not an iterable of
+        ints (a bare int, None or a string), no seeds, repeated or negative seeds,
+        ``workers`` < 1, or a ``train_fn`` that does not return a TrainingRun.
 
     Examples
     --------
@@ -486,11 +487,19 @@ def train_seeds(
     >>> res.history.shape[0], len(res.agents), res.curve().shape
     (10, 2, (5,))
     """
-    seeds = [check_seed(s, "seeds[i]") for s in seeds]
+    if isinstance(seeds, (str, bytes, Mapping)) or not isinstance(seeds, Iterable):
+        raise ValueError(
+            f"seeds must be a list (or range) of ints >= 0, got {seeds!r}; for one "
+            "seed s pass [s]"
+        )
+    seeds = [check_seed(s, f"seeds[{i}]") for i, s in enumerate(seeds)]
     if not seeds:
         raise ValueError("seeds must hold at least one seed")
     if len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds must be distinct, got {seeds}")
+    for name, fn in (("train_fn", train_fn), ("make_env", make_env)):
+        if not callable(fn):
+            raise ValueError(f"{name} must be callable, got {fn!r}")
     one = partial(_train_one, train_fn, make_env, kwargs=kwargs)
     runs = parallel_map(one, [{"seed": s} for s in seeds], workers=workers)
     return SeedRuns(tuple(seeds), tuple(runs))

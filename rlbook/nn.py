@@ -553,7 +553,9 @@ class MLP:
         truncated, corrupt, empty, ``.npy``, text, or with sizes that are not
         integers or weights that are not finite.
         """
-        path = _npz_path(path, "MLP.load")
+        if not (isinstance(path, (str, Path)) and Path(path).is_file()):
+            path = _npz_path(path, "MLP.load")  # as saved: "net" -> "net.npz"
+        path = Path(path)
         if path.is_dir():
             raise ValueError(f"MLP.load: {path} is a folder, not a saved MLP")
         try:
@@ -788,8 +790,19 @@ def _views_like(params: Mapping[str, np.ndarray], flat: np.ndarray) -> dict:
 # --------------------------------------------------------------------------- losses
 
 
+def _check_loss_input(x: Any, name: str, where: str) -> np.ndarray:
+    """A float array kept in its own precision (float32 training stays float32),
+    finite; anything else through check_array (numbers only)."""
+    if type(x) is np.ndarray and x.dtype.kind == "f" and np.isfinite(x).all():
+        return x
+    if type(x) is np.ndarray and x.dtype.kind == "f":
+        return check_array(x, f"{where}: {name}", dtype=x.dtype)  # names the entry
+    return check_array(x, f"{where}: {name}")
+
+
 def _check_pair(pred: Any, target: Any, where: str) -> tuple[np.ndarray, np.ndarray]:
-    pred, target = np.asarray(pred), np.asarray(target)
+    pred = _check_loss_input(pred, "pred", where)
+    target = _check_loss_input(target, "target", where)
     if pred.shape != target.shape:
         raise ValueError(
             f"{where}: pred has shape {pred.shape} but target has shape "
@@ -916,6 +929,40 @@ def _check_gradient_inputs(
     return eps, grads, max_entries
 
 
+def _finite_loss(f: Callable[[], Any], where: str) -> float:
+    """``f()``'s loss as a float; a ValueError if it is not a finite number (a
+    gradient check must never pass on NaN: ``max(0.0, nan)`` is 0.0)."""
+    out = f()
+    value = out[0] if isinstance(out, tuple) else out
+    if isinstance(value, np.ndarray) and value.shape == ():
+        value = value[()]  # a 0-d array
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+        value, (int, float, np.integer, np.floating)
+    ):
+        raise ValueError(
+            f"gradient_check: f() must return the loss as a number, got {value!r}"
+        )
+    v = float(value)
+    if not math.isfinite(v):
+        raise ValueError(
+            f"gradient_check: the loss is {v} {where}; a check cannot pass on a "
+            "loss that is not finite"
+        )
+    return v
+
+
+def _analytic_gradient(g: Any, k: str) -> np.ndarray:
+    """The analytic gradient of ``params[k]`` as float64, finite."""
+    g = check_array(g, f"gradient_check: grads[{k!r}]", dtype=np.float64, finite=False)
+    if not np.isfinite(g).all():
+        i = int(np.flatnonzero(~np.isfinite(g.reshape(-1)))[0])
+        raise ValueError(
+            f"gradient_check: the analytic gradient grads[{k!r}] is not finite "
+            f"(flat entry {i} = {g.reshape(-1)[i]}); a check cannot pass on it"
+        )
+    return g
+
+
 def gradient_check(
     f: Callable[[], Any],
     params: Mapping[str, np.ndarray],
@@ -974,35 +1021,11 @@ def gradient_check(
     )
     atol = _check_positive(atol, "atol", "gradient_check")
 
-    def loss(where: str) -> float:
-        out = f()
-        value = out[0] if isinstance(out, tuple) else out
-        try:
-            v = float(value)
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"gradient_check: f() must return the loss as a number, got {value!r}"
-            ) from None
-        if not math.isfinite(v):
-            raise ValueError(
-                f"gradient_check: the loss is {v} {where}; a check cannot pass on a "
-                "loss that is not finite"
-            )
-        return v
-
     worst = 0.0
     for k, p in params.items():
         if k not in grads:
             raise ValueError(f"gradient_check: no analytic gradient for {k!r}")
-        g = check_array(
-            grads[k], f"gradient_check: grads[{k!r}]", dtype=np.float64, finite=False
-        )
-        if not np.isfinite(g).all():
-            i = int(np.flatnonzero(~np.isfinite(g.reshape(-1)))[0])
-            raise ValueError(
-                f"gradient_check: the analytic gradient grads[{k!r}] is not finite "
-                f"(flat entry {i} = {g.reshape(-1)[i]}); a check cannot pass on it"
-            )
+        g = _analytic_gradient(grads[k], k)
         if g.shape != p.shape:
             raise ValueError(
                 f"gradient_check: gradient of {k!r} has shape {g.shape}, "
@@ -1018,9 +1041,9 @@ def gradient_check(
             old = flat[i]
             try:
                 flat[i] = old + eps
-                up = loss(f"at {k}[{i}] + eps")
+                up = _finite_loss(f, f"at {k}[{i}] + eps")
                 flat[i] = old - eps
-                down = loss(f"at {k}[{i}] - eps")
+                down = _finite_loss(f, f"at {k}[{i}] - eps")
             finally:
                 flat[i] = old
             num = (up - down) / (2 * eps)

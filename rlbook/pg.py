@@ -394,10 +394,13 @@ class LinearSoftmaxPolicy(_SoftmaxPolicy):
     def logits(self, x: Any) -> np.ndarray:
         """``x @ W + b``: shape (n_actions,) for one state, (batch, n_actions) for
         a batch."""
-        if type(x) is np.ndarray and x.shape == (self.n_features,):
-            z = x @ self.params["W"] + self.params["b"]  # the acting fast path
-            if x.dtype.kind == "f" and all(map(math.isfinite, z.tolist())):
-                return z  # finite logits from finite weights: x was finite
+        if (
+            type(x) is np.ndarray
+            and x.shape == (self.n_features,)
+            and x.dtype.kind == "f"
+            and all(map(math.isfinite, x.tolist()))  # cheapest for a few entries
+        ):
+            return x @ self.params["W"] + self.params["b"]  # the acting fast path
         return super().logits(x)
 
     def _forward(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

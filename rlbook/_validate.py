@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import warnings
 from typing import Any
 
 import numpy as np
@@ -289,14 +288,14 @@ def _as_typed_array(value: Any, name: str, dtype: np.dtype) -> np.ndarray:
             raise ValueError(f"{name} must be an array of numbers, got {what}")
         if kind == "O" and not all(_is_real(v) for v in raw.flat):
             raise ValueError(f"{name} must be an array of numbers, got non-numbers")
-        with warnings.catch_warnings():
-            warnings.simplefilter("error", np.exceptions.ComplexWarning)
-            return raw.astype(dtype, copy=False)
+        if kind == "c" and dtype.kind != "c":  # a cast would drop the imaginary part
+            raise ValueError(f"{name} must be an array of numbers, got complex numbers")
+        return raw if raw.dtype == dtype else raw.astype(dtype)
     except ValueError as err:
         if str(err).startswith(f"{name} must"):
             raise ValueError(f"{err}: {value!r}"[:300]) from None
         raise ValueError(f"{name} must be an array of numbers, got {value!r}") from None
-    except (TypeError, OverflowError, np.exceptions.ComplexWarning):
+    except (TypeError, OverflowError):
         raise ValueError(f"{name} must be an array of numbers, got {value!r}") from None
 
 

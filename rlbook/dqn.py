@@ -451,7 +451,14 @@ class DQNAgent:
         """:meth:`fit`'s arguments checked, one ``isfinite`` pass each: obs a
         finite (batch, obs_dim) array, action integers in [0, n_actions), target a
         finite (batch,) array."""
-        obs = check_array(obs, "obs", shape=(None, self.obs_dim), dtype=self.dtype)
+        if not (
+            type(obs) is np.ndarray
+            and obs.dtype == self.dtype
+            and obs.ndim == 2
+            and obs.shape[1] == self.obs_dim
+            and np.isfinite(obs).all()
+        ):
+            obs = check_array(obs, "obs", shape=(None, self.obs_dim), dtype=self.dtype)
         n = obs.shape[0]
         if n == 0:
             raise ValueError("obs must hold at least one transition, got 0")
@@ -464,7 +471,13 @@ class DQNAgent:
         if a.min() < 0 or a.max() >= self.n_actions:
             bad = int(a[(a < 0) | (a >= self.n_actions)][0])
             raise ValueError(f"action {bad} is out of range [0, {self.n_actions - 1}]")
-        target = check_array(target, "target", shape=(n,), dtype=self.dtype)
+        if not (
+            type(target) is np.ndarray
+            and target.dtype == self.dtype
+            and target.shape == (n,)
+            and np.isfinite(target).all()
+        ):
+            target = check_array(target, "target", shape=(n,), dtype=self.dtype)
         return obs, a, target
 
     def update_target(self) -> None:

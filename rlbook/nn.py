@@ -467,6 +467,8 @@ class MLP:
             if not all(map(math.isfinite, x.tolist())):  # cheapest for one state
                 check_array(x, f"MLP{self.sizes}: x")  # raises, naming the entry
             x = x.astype(self.dtype, copy=False)
+        elif type(x) is np.ndarray and x.ndim == 2:
+            x = self._check_input(x)  # a batch: one isfinite pass
         else:
             x = check_array(x, f"MLP{self.sizes}: x", dtype=self.dtype)
             if x.ndim == 1 and x.shape != (n_in,):

@@ -422,9 +422,17 @@ class DQNAgent:
     def next_q(self, next_obs: np.ndarray) -> np.ndarray:
         """The bootstrap value of each ``s'``: ``max_a' Qbar(s', a')``, or with
         Double DQN ``Qbar(s', argmax_a' Q(s', a'))``; shape (batch,)."""
-        q_bar = self.q_target.predict(next_obs)
+        if not (
+            type(next_obs) is np.ndarray
+            and next_obs.dtype == self.dtype
+            and next_obs.ndim == 2
+            and next_obs.shape[1] == self.obs_dim
+        ):
+            next_obs = self.q._check_input(next_obs)
+        # no finiteness pass here: a NaN s' gives a NaN target, which fit rejects
+        q_bar = self.q_target._predict(next_obs)
         if self.config.double_dqn and self.q_target is not self.q:
-            a_star = np.argmax(self.q.predict(next_obs), axis=1)
+            a_star = np.argmax(self.q._predict(next_obs), axis=1)
         else:
             a_star = np.argmax(q_bar, axis=1)
         return q_bar[np.arange(len(a_star)), a_star]
@@ -436,7 +444,7 @@ class DQNAgent:
         loss's derivative for ``a = action`` and 0 for the other actions.
         """
         obs, action, target = self._check_batch(obs, action, target)
-        q, cache = self.q.forward(obs)
+        q, cache = self.q._forward(obs)  # obs checked just above
         rows = np.arange(len(action))
         loss, dq_sa = self._loss(q[rows, action], target)
         dq = np.zeros_like(q)
@@ -468,7 +476,11 @@ class DQNAgent:
                 f"action must be {n} integers (one per row of obs), got "
                 f"{a.dtype} of shape {a.shape}"
             )
-        if a.min() < 0 or a.max() >= self.n_actions:
+        # one reduction: a negative int64 viewed as uint64 is larger than any n
+        top = a.view(np.uint64).max() if a.dtype == np.int64 else None
+        if (top is not None and top >= self.n_actions) or (
+            top is None and (a.min() < 0 or a.max() >= self.n_actions)
+        ):
             bad = int(a[(a < 0) | (a >= self.n_actions)][0])
             raise ValueError(f"action {bad} is out of range [0, {self.n_actions - 1}]")
         if not (

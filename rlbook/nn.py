@@ -213,6 +213,10 @@ class Linear:
         """``out = x W + b`` for a batch ``x`` of shape (batch, n_in); the cache is
         ``x`` (the backward pass needs it for ``dW``)."""
         x = self._check_input(x)
+        return self._forward(x)
+
+    def _forward(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`forward` on an input already checked (inside an MLP)."""
         return x @ self.W + self.b, x
 
     def backward(
@@ -417,10 +421,14 @@ class MLP:
 
     def forward(self, x: Any) -> tuple[np.ndarray, list]:
         """Run every layer; the cache is the list of the layers' caches."""
-        x = self._check_input(x)
+        return self._forward(self._check_input(x))
+
+    def _forward(self, x: np.ndarray) -> tuple[np.ndarray, list]:
+        """:meth:`forward` on a checked (batch, n_in) array of the network's dtype
+        (the hidden activations need no second check)."""
         caches = []
         for layer in self.layers:
-            x, c = layer.forward(x)
+            x, c = layer._forward(x) if isinstance(layer, Linear) else layer.forward(x)
             caches.append(c)
         return x, caches
 
@@ -481,6 +489,10 @@ class MLP:
                 if x.ndim == 1
                 else self._check_input(x)
             )
+        return self._predict(x)
+
+    def _predict(self, x: np.ndarray) -> np.ndarray:
+        """:meth:`predict` on a checked input of the network's dtype."""
         acts = self._hidden_act
         for lin, act in zip(self._linear, acts, strict=True):
             x = x @ lin.W

@@ -314,7 +314,10 @@ def replace_files(frames: dict[str, pd.DataFrame], out_dir: Path, name: str) -> 
         for fname, frame in frames.items():
             write_csv_atomic(frame, staging / fname)
         _fsync_dir(staging)
-        write_csv_atomic(pd.DataFrame({"file": list(frames)}), staging / "journal")
+        with open(staging / "journal", "w", encoding="utf-8") as f:
+            f.write("".join(f"{fname}\n" for fname in frames))  # one name a line
+            f.flush()
+            os.fsync(f.fileno())
         _rename(staging / "journal", journal)  # the commit point
         committed = True
         _fsync_dir(out_dir)

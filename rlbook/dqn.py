@@ -450,9 +450,11 @@ class DQNAgent:
         dq = np.zeros_like(q)
         dq[rows, action] = dq_sa
         self.q.backward(dq, cache, out=self._grad)  # every gradient, one vector
-        if self.config.max_grad_norm is not None:
+        if self.config.max_grad_norm is None:
+            self.optimizer.step(self._grad)  # checks the gradient is finite
+        else:  # the norm is computed anyway: clip_grad_norm rejects a NaN or inf
             clip_grad_norm(self._grad, self.config.max_grad_norm)
-        self.optimizer.step(self._grad)
+            self.optimizer._step_flat(self._grad)
         return loss
 
     def _check_batch(self, obs: Any, action: Any, target: Any) -> tuple:

@@ -269,7 +269,8 @@ def check_array(
     if finite and arr.dtype.kind in "fc" and not np.isfinite(arr).all():
         bad = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
         where = f"[{', '.join(map(str, bad))}]" if bad else ""
-        raise ValueError(f"{name} must be finite, got {name}{where} = {arr[bad]}")
+        label = name.rsplit(": ", 1)[-1]  # "MLP[4, 2]: x" -> x[0] = nan
+        raise ValueError(f"{name} must be finite, got {label}{where} = {arr[bad]}")
     return arr
 
 

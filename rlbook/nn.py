@@ -546,6 +546,8 @@ class MLP:
     def save(self, path: str | Path) -> Path:
         """Write sizes, activation and weights to ``path`` (``.npz`` is added when
         missing, as ``np.savez`` does) and return the path written."""
+        if isinstance(path, (str, Path)) and str(path) and Path(path).is_dir():
+            raise ValueError(f"MLP.save: {path} is a folder; give a file name")
         path = _npz_path(path, "MLP.save")
         if path.is_dir():
             raise ValueError(f"MLP.save: {path} is a folder; give a file name")
@@ -573,24 +575,35 @@ class MLP:
         if path.is_dir():
             raise ValueError(f"MLP.load: {path} is a folder, not a saved MLP")
         try:
-            with np.load(path, allow_pickle=False) as data:
+            data = np.load(path, allow_pickle=False)
+        except FileNotFoundError:
+            raise
+        except (zipfile.BadZipFile, EOFError, OSError, ValueError):
+            # (numpy's own message about pickled data misleads here)
+            raise ValueError(
+                f"MLP.load: {path} is not a saved MLP (not an .npz archive)"
+            ) from None
+        if not isinstance(data, np.lib.npyio.NpzFile):
+            raise ValueError(f"MLP.load: {path} is not a saved MLP (a .npy array)")
+        with data:
+            try:
                 return cls._from_arrays(data, path)
-        except (zipfile.BadZipFile, EOFError, OSError, KeyError) as err:
-            if isinstance(err, FileNotFoundError):
-                raise
-            raise ValueError(f"MLP.load: {path} is not a saved MLP ({err})") from None
-        except (ValueError, AttributeError, TypeError) as err:
-            if str(err).startswith("MLP.load"):
-                raise
-            raise ValueError(f"MLP.load: {path} is not a saved MLP ({err})") from None
+            except (zipfile.BadZipFile, EOFError, OSError, KeyError) as err:
+                raise ValueError(
+                    f"MLP.load: {path} is not a saved MLP ({err})"
+                ) from None
+            except (ValueError, AttributeError, TypeError) as err:
+                if str(err).startswith("MLP.load"):
+                    raise
+                raise ValueError(
+                    f"MLP.load: {path} is not a saved MLP ({err})"
+                ) from None
 
     @classmethod
     def _from_arrays(cls, data: Any, path: Path) -> MLP:
         def bad(why: str) -> ValueError:
             return ValueError(f"MLP.load: {path} is not a saved MLP ({why})")
 
-        if not isinstance(data, np.lib.npyio.NpzFile):
-            raise bad("not an .npz archive")
         missing = {"sizes", "activation", "dtype"} - set(data.files)
         if missing:
             raise bad(f"missing {sorted(missing)}")

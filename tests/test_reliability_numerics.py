@@ -684,3 +684,39 @@ def test_train_seeds_rejects(args, match):
 def test_check_array_never_casts(value, match):
     with pytest.raises(ValueError, match=f"v must be an array of numbers, {match}"):
         check_array(value, "v")
+
+
+@pytest.mark.parametrize("name", ["models", "models.npz"])
+def test_save_into_a_folder_writes_nothing_beside_it(tmp_path, name):
+    folder = tmp_path / name
+    folder.mkdir()
+    with pytest.raises(ValueError, match=r"MLP.save: .* is a folder; give a file name"):
+        MLP([2, 1], rng=rng()).save(folder)
+    assert [p.name for p in tmp_path.iterdir()] == [name]
+    assert list(folder.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("kind", "reason"),
+    [
+        ("text", r"\(not an .npz archive\)$"),
+        ("npy", r"\(a .npy array\)$"),
+        ("empty", r"\(not an .npz archive\)$"),
+    ],  # fmt: skip
+)
+def test_load_reasons_do_not_mislead(tmp_path, kind, reason):
+    with pytest.raises(ValueError, match=reason) as err:
+        MLP.load(_bad_file(tmp_path, kind))
+    assert "pickle" not in str(err.value)
+
+
+def test_messages_name_the_entry_once():
+    with pytest.raises(ValueError) as err:
+        MLP([2, 1], rng=rng()).predict(np.array([np.nan, 0.0]))
+    assert str(err.value) == "MLP[2, 1]: x must be finite, got x[0] = nan"
+    with pytest.raises(ValueError) as err:
+        Adam({"w": np.ones(1)}).step({"w": np.array([np.nan])})
+    assert (
+        str(err.value)
+        == "Adam.step: grads['w'] must be finite, got grads['w'][0] = nan"
+    )

@@ -52,6 +52,7 @@ import numpy as np
 import pandas as pd
 
 from rlbook._validate import (
+    check_array,
     check_choice,
     check_config,
     check_feature_env,
@@ -253,16 +254,19 @@ def gae(
 
 # ------------------------------------------------------------------ policies
 def _as_batch(x: Any, n_features: int, name: str = "x") -> tuple[np.ndarray, bool]:
-    """``x`` as a (batch, n_features) float array, and whether it was one state."""
-    arr = np.asarray(x, dtype=float)
+    """``x`` as a finite (batch, n_features) float array, and whether it was one
+    state; numbers only (no bools, strings or complex numbers)."""
+    arr = check_array(x, name)
     single = arr.ndim == 1
     if single:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != n_features:
         raise ValueError(
             f"{name} must have shape ({n_features},) or (batch, {n_features}), "
-            f"got {np.shape(x)}"
+            f"got {arr.shape}"
         )
+    if arr.shape[0] == 0:
+        raise ValueError(f"{name} is an empty batch, shape {arr.shape}")
     return arr, single
 
 
@@ -401,7 +405,12 @@ class LinearSoftmaxPolicy(_SoftmaxPolicy):
     def logits(self, x: Any) -> np.ndarray:
         """``x @ W + b``: shape (n_actions,) for one state, (batch, n_actions) for
         a batch."""
-        if type(x) is np.ndarray and x.shape == (self.n_features,):
+        if (
+            type(x) is np.ndarray
+            and x.shape == (self.n_features,)
+            and x.dtype.kind == "f"
+            and all(map(math.isfinite, x.tolist()))  # cheapest for a few entries
+        ):
             return x @ self.params["W"] + self.params["b"]  # the acting fast path
         return super().logits(x)
 

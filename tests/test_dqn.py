@@ -394,17 +394,17 @@ def test_experiment_variants_and_rows():
     assert variant_config("no_replay").replay is False
     assert variant_config("small_buffer").buffer_size == 256
     assert variant_config("no_target").target_network is False
-    assert variant_config("mse", total_steps=7).loss == "mse"
+    assert variant_config("mse", total_steps=1100).loss == "mse"
     with pytest.raises(ValueError, match="variant must be one of"):
         variant_config("rainbow")
-    frames = run(seed=0, variant="no_target", total_steps=300)
+    frames = run(seed=0, variant="no_target", total_steps=1100)
     assert tuple(frames["curves"].columns) == CURVE_COLUMNS
     assert tuple(frames["summary"].columns) == RUN_COLUMNS
     row = frames["summary"].iloc[0]
-    assert row["variant"] == "no_target" and row["env_steps"] == 300
-    assert row["final_env_steps"] == 300 and not row["stopped"]
+    assert row["variant"] == "no_target" and row["env_steps"] == 1100
+    assert row["final_env_steps"] == 1100 and not row["stopped"]
     assert row["total_env_steps"] == row["env_steps"] + row["eval_steps"]
-    assert row["final_total_env_steps"] == 300 + row["final_eval_steps"]
+    assert row["final_total_env_steps"] == 1100 + row["final_eval_steps"]
     assert not row["held_out"]
     assert (frames["curves"]["variant"] == "no_target").all()
 

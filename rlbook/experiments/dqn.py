@@ -44,7 +44,7 @@ import pandas as pd
 
 from rlbook.dqn import EXTRA_COLUMNS, DQNConfig, train_dqn
 from rlbook.evaluation import RUN_COLUMNS, two_views, views_line
-from rlbook.experiments import Experiment
+from rlbook.experiments import Experiment, positive_int
 from rlbook.rollout import HISTORY_COLUMNS
 
 __all__ = [
@@ -103,11 +103,23 @@ def run(
     return {"curves": curves, "summary": summary}
 
 
+def _total_steps(text: str) -> int:
+    """``--total-steps``: a positive integer long enough to reach the first gradient
+    step of the defaults (checked while parsing, not in a worker after the seeds
+    started)."""
+    steps = positive_int(text)
+    try:
+        DQNConfig(total_steps=steps)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    return steps
+
+
 def _add_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--total-steps",
         dest="total_steps",
-        type=int,
+        type=_total_steps,
         default=TOTAL_STEPS,
         help=f"env-step budget per run (default {TOTAL_STEPS})",
     )

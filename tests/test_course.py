@@ -138,6 +138,31 @@ def test_findings_catch_every_problem(tmp_path):
         assert expected in found
 
 
+@pytest.mark.parametrize(
+    "prose, output, leaks",
+    [
+        ("Write `f` so that it does `return 42 * x`.", "3\n", True),
+        ("Write `f`.", "return 42 * x\n", True),  # in a kept output
+        ("Write `f`: multiply $x$ by 42.", "3\n", False),
+    ],
+)
+def test_findings_reject_a_solution_line_the_student_sees(
+    tmp_path, prose, output, leaks
+):
+    nb = _exercise_nb(SOLVED)
+    nb.cells.insert(1, nbformat.v4.new_markdown_cell(prose))
+    nb.cells[4].outputs[0]["text"] = output
+    nbformat.write(nb, tmp_path / "01_x.ipynb")
+    found = [f for f in notebook_findings(tmp_path / "01_x.ipynb") if "solution" in f]
+    expected = "shows the solution line 'return 42 * x' of cell 2"
+    assert (found != [] and expected in found[0]) is leaks, found
+    # the check cell's output is hidden from students: no finding there
+    nb.cells[1].source, nb.cells[4].outputs[0]["text"] = "Write `f`.", "3\n"
+    nb.cells[3].outputs[0]["text"] = "return 42 * x\n"
+    nbformat.write(nb, tmp_path / "01_x.ipynb")
+    assert [f for f in notebook_findings(tmp_path / "01_x.ipynb") if "line" in f] == []
+
+
 def test_findings_of_a_file_that_is_not_a_notebook(tmp_path):
     bad = tmp_path / "01_x.ipynb"
     bad.write_text("{not json", encoding="utf-8")

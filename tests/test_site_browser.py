@@ -239,3 +239,51 @@ def test_one_slider_explorer_changes_frame(server, browser):
         assert before[3] > 0 and after[3] > 0, name  # the images decoded
         assert before[2] != after[2], name  # another frame
         assert before[4] != after[4] and before[5] != after[5], name
+
+
+FIT = """(() => {
+    const out = [];
+    for (const m of document.querySelectorAll('div.math.notranslate')) {
+        const box = m.getBoundingClientRect();
+        let right = box.left;
+        for (const e of m.querySelectorAll('.MathJax span, .MathJax_Display span')) {
+            const r = e.getBoundingClientRect();
+            if (r.width > 0) right = Math.max(right, r.right);
+        }
+        const scrolls = ['auto', 'scroll'].includes(getComputedStyle(m).overflowX);
+        out.push([Math.round(right - box.left), m.scrollWidth, m.clientWidth,
+                  scrolls, (m.textContent || '').trim().slice(0, 40)]);
+    }
+    return [document.documentElement.scrollWidth, window.innerWidth, out];
+})()"""
+
+
+@pytest.mark.parametrize("width", [1280, 390])
+def test_display_equations_fit_or_scroll(server, browser, width):
+    """Every display equation is within its box, or its box scrolls sideways to
+    all of it; the page itself never scrolls sideways."""
+    base, site = server
+    browser.call(
+        "Emulation.setDeviceMetricsOverride",
+        width=width,
+        height=900,
+        deviceScaleFactor=1,
+        mobile=width < 500,
+    )
+    try:
+        cut, sideways, measured = [], [], 0
+        for path in sorted(site.glob("[0-9][0-9]_*.html")):
+            assert open_page(browser, base + path.name) == []
+            page_width, window, maths = browser.js(FIT)
+            if page_width > window:
+                sideways.append(f"{path.name}: page {page_width} px > {window} px")
+            for content, scroll, client, scrolls, text in maths:
+                measured += 1
+                if content <= client + 1:
+                    continue  # fits
+                if not scrolls or scroll + 1 < content:
+                    cut.append(f"{path.name}: {content} px in {client} px: {text}")
+        assert measured > 20
+        assert cut == [] and sideways == []
+    finally:
+        browser.call("Emulation.clearDeviceMetricsOverride")

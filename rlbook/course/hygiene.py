@@ -21,7 +21,9 @@ __all__ = [
     "END",
     "KNOWN_TAGS",
     "MAX_NOTEBOOK_BYTES",
+    "MIN_LEAK_CHARS",
     "check_cell_indices",
+    "leak_findings",
     "notebook_findings",
     "student_page",
     "student_version",
@@ -221,10 +223,60 @@ def _cell_findings(where: str, cell: dict[str, Any]) -> list[str]:
     return found
 
 
+#: A solution line shorter than this (``break``, ``return x``) is no answer.
+MIN_LEAK_CHARS = 12
+
+
+def _solution_lines(src: str) -> list[str]:
+    """The stripped lines, of at least :data:`MIN_LEAK_CHARS` characters, inside
+    the solution regions of ``src``."""
+    lines, inside = [], False
+    for line in src.split("\n"):
+        stripped = line.strip()
+        if stripped.startswith(BEGIN):
+            inside = True
+        elif stripped.startswith(END):
+            inside = False
+        elif inside and len(stripped) >= MIN_LEAK_CHARS:
+            lines.append(stripped)
+    return lines
+
+
+def leak_findings(name: str, cells: list[dict[str, Any]]) -> list[str]:
+    """Solution lines that a student sees anyway: a line of a solution region
+    (at least :data:`MIN_LEAK_CHARS` characters) found in a Markdown cell or in
+    an output the student book keeps (not of a solution or check cell)."""
+    solutions = [
+        (i, line)
+        for i, cell in enumerate(cells)
+        if "solution" in _tags(cell)
+        for line in _solution_lines(_source(cell))
+    ]
+    if not solutions:
+        return []
+    hidden = check_cell_indices(cells)
+    found = []
+    for i, cell in enumerate(cells):
+        if cell.get("cell_type") == "markdown":
+            texts = [_source(cell)]
+        elif i in hidden or "solution" in _tags(cell):
+            continue
+        else:
+            texts = [_output_text(o) for o in cell.get("outputs", [])]
+        visible = "\n".join(texts)
+        found += [
+            f"{name} cell {i}: shows the solution line {line!r} of cell {j}"
+            for j, line in solutions
+            if line in visible
+        ]
+    return found
+
+
 def notebook_findings(path: str | Path) -> list[str]:
     """Hygiene problems of one notebook file, as readable strings (empty if clean):
     size, first cell, execution order, stored errors and stderr, unknown tags,
-    solution markers, absolute paths and memory addresses in outputs."""
+    solution markers, absolute paths and memory addresses in outputs, solution
+    lines shown in Markdown or in a kept output (:func:`leak_findings`)."""
     path = Path(path)
     found: list[str] = []
     size = path.stat().st_size
@@ -238,4 +290,4 @@ def notebook_findings(path: str | Path) -> list[str]:
     found += _structure_findings(path.name, cells)
     for i, cell in enumerate(cells):
         found += _cell_findings(f"{path.name} cell {i}", cell)
-    return found
+    return found + leak_findings(path.name, cells)

@@ -2,6 +2,7 @@
 command line's errors and the chapter headers the front page reads."""
 
 import json
+import time
 from pathlib import Path
 
 import nbformat
@@ -193,7 +194,7 @@ def test_build_refuses_a_folder_that_is_not_a_build(tmp_path, capsys, monkeypatc
     before = sorted(p.name for p in ROOT.iterdir())
     assert main(["build", "--out", "."]) == 2
     err = capsys.readouterr().err
-    assert "error: out: '.' holds other files and is not a previous build" in err
+    assert "error: --out: '.' holds other files and is not a previous build" in err
     assert sorted(p.name for p in ROOT.iterdir()) == before
     with pytest.raises(ValueError, match="holds other files"):
         build_site(ROOT / "notebooks", ROOT / "rlbook")
@@ -208,18 +209,79 @@ def test_build_refuses_an_output_path_that_is_a_file(tmp_path):
 
 
 def test_build_errors_before_sphinx_runs(tmp_path):
+    chapters = tmp_path / "nb"
+    chapters.mkdir()
     no_chapters = r"notebooks: no \[0-9\]\[0-9\]_\*.ipynb files"
     with pytest.raises(ValueError, match=no_chapters):
-        build_site(tmp_path, tmp_path / "out")
+        build_site(chapters, tmp_path / "out")
     with pytest.raises(ValueError, match="is not a folder"):
         build_site(tmp_path / "missing", tmp_path / "out")
-    (tmp_path / "01_broken.ipynb").write_text('{"cells": [', encoding="utf-8")
+    (chapters / "01_broken.ipynb").write_text('{"cells": [', encoding="utf-8")
     with pytest.raises(ValueError, match="01_broken.ipynb is not a readable notebook"):
-        build_site(tmp_path, tmp_path / "out")
-    nbformat.write(_exercise_nb("x = 1\n"), tmp_path / "01_broken.ipynb")
+        build_site(chapters, tmp_path / "out")
+    nbformat.write(_exercise_nb("x = 1\n"), chapters / "01_broken.ipynb")
     with pytest.raises(ValueError, match="01_broken.ipynb cell 1: tagged solution"):
-        build_site(tmp_path, tmp_path / "out")
+        build_site(chapters, tmp_path / "out")
     assert not (tmp_path / "out").exists()
+
+
+def test_check_of_an_unparseable_notebook_is_an_error(tmp_path, capsys):
+    (tmp_path / "01_x.ipynb").write_text("{not json", encoding="utf-8")
+    assert main(["check", "--notebooks", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "error: 01_x.ipynb: not a readable notebook" in err[0]
+
+
+def test_build_refuses_an_unwritable_output_at_once(capsys):
+    start = time.perf_counter()
+    assert main(["build", "--out", "/proc/rlbook-site", "--no-pdf"]) == 2
+    assert time.perf_counter() - start < 5  # before reading or rendering anything
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: --out: cannot write in '/proc'")
+
+
+@pytest.mark.parametrize("inside", ["notebooks/_site", "data/site", "notebooks"])
+def test_build_refuses_an_output_inside_notebooks_or_data(inside, capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    assert main(["build", "--out", inside]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: --out: ") and err.count("\n") == 1
+    assert not (ROOT / inside).exists() or inside == "notebooks"
+
+
+def test_sphinx_failure_is_one_line(tmp_path):
+    from rlbook.course.site import _sphinx
+
+    (tmp_path / "conf.py").write_text("raise ValueError('broken conf')\n")
+    (tmp_path / "index.md").write_text("# x\n")
+    with pytest.raises(RuntimeError) as err:
+        _sphinx(tmp_path, tmp_path / "out", tmp_path / "doctrees")
+    assert str(err.value).startswith("Sphinx failed: ")
+    assert "\n" not in str(err.value) and "broken conf" in str(err.value)
+
+
+def test_interrupt_prints_one_line(monkeypatch, capsys):
+    import rlbook.course as cli
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "build_site", interrupted)
+    assert main(["build", "--out", "x"]) == 130
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "interrupted" in err
+
+
+def test_help_gives_defaults(capsys):
+    for command in ("build", "check"):
+        with pytest.raises(SystemExit):
+            main([command, "--help"])
+        out = " ".join(capsys.readouterr().out.split())
+        assert "(default: notebooks)" in out
+    with pytest.raises(SystemExit):
+        main(["build", "--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    assert "(default: _build)" in out and "parent folders are created" in out
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)

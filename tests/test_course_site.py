@@ -113,10 +113,10 @@ def test_site_structure(edition):
     css = (site / "_static" / "rlbook.css").read_text(encoding="utf-8")
     assert "@media print" in css and "pre-wrap" in css  # printed code wraps
     mathjax = site / "_static" / "mathjax"
-    assert (mathjax / "MathJax.js").is_file()
-    woff = mathjax / "fonts" / "HTML-CSS" / "STIX-Web" / "woff"
-    for font in ("DoubleStruck-Regular", "Script-Regular", "Main-Regular"):
-        assert (woff / f"STIXMathJax_{font}.woff").is_file(), font  # mathbb, mathcal
+    assert (mathjax / "tex-chtml-full.js").is_file()  # MathJax 3, every TeX package
+    woff = mathjax / "output" / "chtml" / "fonts" / "woff-v2"
+    for font in ("AMS-Regular", "Calligraphic-Regular", "Main-Regular"):
+        assert (woff / f"MathJax_{font}.woff").is_file(), font  # mathbb, mathcal
 
 
 @pytest.mark.parametrize("edition", EDITIONS)
@@ -127,11 +127,22 @@ def test_front_page_lists_every_chapter_with_summary_and_runtime(edition):
     for path in NOTEBOOKS:
         info = chapter_info(course(path))
         summary = " ".join(re.sub(r"[`$*]", "", info["summary"]).split())[:40]
-        runtime = " ".join(re.sub(r"[`$*]", "", info["runtime"]).split())
-        assert info["title"] in text and runtime in text
+        assert info["title"] in text and f"Runs in {info['time']}." in text
+        assert re.fullmatch(r"about \d+ (s|min)", info["time"]), info["time"]
         assert summary.split(" ")[2] in text  # the summary's words (math is typeset)
         assert f"{path.stem}.html" in hrefs
+    assert f"{len(NOTEBOOKS)} chapters" in text
     assert f"{edition} edition" in text
+    # the calibration sentence once, not on every chapter
+    assert text.count("sum(range(1000000))") == 1
+    for heading in ("Syllabus", "Before you start", "Install and open", "Exercises"):
+        assert heading in text
+    if edition == "student":
+        assert "rlbook-course.zip" in hrefs and "rlbook-student.pdf" in hrefs
+        assert "python -m pip install -r environment.txt" in text
+    else:
+        assert "../student/index.html" in hrefs and "rlbook-instructor.pdf" in hrefs
+        assert "Publishing both editions" in text and "_build/student/" in text
 
 
 @pytest.mark.parametrize("edition", EDITIONS)
@@ -143,8 +154,8 @@ def test_chapter_page(edition, path):
     assert heading and title in page.text
     raw = (book()["out"] / edition / f"{path.stem}.html").read_text(encoding="utf-8")
     assert f"<title>{title}" in raw.replace("&#8212;", "—")
-    assert 'src="_static/mathjax/MathJax.js?config=' in raw
-    assert "window.MathJax" not in raw and "MathJax.Hub.Config" in raw
+    assert 'src="_static/mathjax/tex-chtml-full.js' in raw
+    assert "window.MathJax" in raw and "MathJax.Hub" not in raw
     assert "require.js" not in raw and WIDGET_VIEW not in raw
     hrefs = {a.get("href", "") for t, a in page.tags if t == "a"}
     assert f"_sources/{path.stem}.ipynb" in hrefs  # the download button
@@ -236,6 +247,7 @@ def test_instructor_site_folds_the_solutions(path):
     text = page_of("instructor", path).text
     assert all(ln in text for ln in answer_lines(nb))
     assert all(ln in text for ln in check_output_lines(nb))
+    assert "### BEGIN SOLUTION" not in text and "### END SOLUTION" not in text
     n_solutions = sum("solution" in c["metadata"].get("tags", []) for c in nb["cells"])
     assert raw.count("Show solution") >= n_solutions
     assert raw.count("<details") >= n_solutions
@@ -309,3 +321,49 @@ def test_two_builds_are_identical_and_replace_the_folder(tmp_path):
         and str(first.parent) in a[k].read_text(encoding="utf-8", errors="replace")
     ]
     assert leaks == []
+
+
+def _pdf_text(path):
+    import shutil
+    import subprocess
+
+    if shutil.which("pdftotext") is None:
+        pytest.skip("no pdftotext (Debian: apt-get install -y poppler-utils)")
+    done = subprocess.run(
+        ["pdftotext", "-enc", "UTF-8", str(path), "-"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    return "".join(done.stdout.split())  # code lines may wrap at the page edge
+
+
+@pytest.mark.parametrize("edition", EDITIONS)
+def test_whole_book_pdf(edition):
+    """The instructor's PDF is the answer key (every solution line, unfolded);
+    the student's holds none of them; both start with the front page and hold
+    every chapter."""
+    import shutil
+
+    pdf = book()["out"] / edition / f"rlbook-{edition}.pdf"
+    if shutil.which("chromium") is None and not pdf.exists():
+        pytest.skip("no chromium: the build writes no PDF")
+    assert pdf.read_bytes().startswith(b"%PDF-")
+    text = _pdf_text(pdf)
+    # what any student notebook shows anyway (a line may recur in another chapter)
+    shown_anyway = "".join(
+        "".join(src(c).split())
+        for p in sorted((book()["out"] / "notebooks").glob("*.ipynb"))
+        for c in course(p)["cells"]
+    )
+    for path in NOTEBOOKS:
+        title = chapter_info(course(path))["title"]
+        assert "".join(title.split()) in text, title
+        answers = ["".join(ln.split()) for ln in answer_lines(course(path))]
+        shown = [ln for ln in answers if ln in text]
+        if edition == "instructor":
+            assert shown == answers, path.name
+        else:
+            assert [ln for ln in shown if ln not in shown_anyway] == [], path.name
+    assert ("#YOURCODEHERE" in text) == (edition == "student")
+    assert "###BEGINSOLUTION" not in text

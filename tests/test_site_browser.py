@@ -1,85 +1,26 @@
 """The student book in headless Chromium (Debian's ``chromium``), served from
 127.0.0.1: every page loads with no failed request and no request elsewhere, math
-is typeset by the local MathJax, and a one-slider explorer's frame changes when its
-slider moves. Driven over the DevTools protocol (``websocket-client``)."""
+is typeset by the local MathJax 3, every display equation fits its column or
+scrolls inside its own box at 1280 and 390 px, and a one-slider explorer's frame
+changes when its slider moves. Driven over the DevTools protocol
+(``websocket-client``, through ``rlbook.course.pdf``)."""
 
 import functools
 import http.server
-import json
 import shutil
-import subprocess
-import tempfile
 import threading
 import time
-import urllib.request
-from pathlib import Path
 
 import pytest
 from _book import book
+
+from rlbook.course.pdf import MATH_DONE, chromium
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 pytestmark = pytest.mark.skipif(
     CHROMIUM is None,
     reason="no chromium on PATH (Debian: apt-get install -y chromium; .ci/run does)",
 )
-FLAGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--no-first-run",
-    "--disable-sync",
-    "--remote-allow-origins=*",
-    "--remote-debugging-port=0",
-    "--window-size=1200,900",
-]
-
-
-class DevTools:
-    """A minimal DevTools-protocol client for one page target."""
-
-    def __init__(self, ws_url):
-        import websocket
-
-        self.ws = websocket.create_connection(ws_url, timeout=60, suppress_origin=True)
-        self.next_id, self.events = 0, []
-
-    def call(self, method, **params):
-        self.next_id += 1
-        self.ws.send(
-            json.dumps({"id": self.next_id, "method": method, "params": params})
-        )
-        while True:
-            msg = json.loads(self.ws.recv())
-            if msg.get("id") == self.next_id:
-                if "error" in msg:
-                    raise RuntimeError(f"{method}: {msg['error']}")
-                return msg.get("result", {})
-            self.events.append(msg)
-
-    def wait_for(self, method, timeout=60):
-        deadline = time.monotonic() + timeout
-        try:
-            while time.monotonic() < deadline:
-                if any(e.get("method") == method for e in self.events):
-                    return
-                self.ws.settimeout(max(0.1, deadline - time.monotonic()))
-                self.events.append(json.loads(self.ws.recv()))
-        finally:
-            self.ws.settimeout(60)
-        raise TimeoutError(method)
-
-    def js(self, expression):
-        res = self.call(
-            "Runtime.evaluate",
-            expression=expression,
-            returnByValue=True,
-            awaitPromise=True,
-        )
-        if "exceptionDetails" in res:
-            raise RuntimeError(f"{expression}: {res['exceptionDetails']}")
-        return res["result"].get("value")
 
 
 @pytest.fixture(scope="module")
@@ -102,34 +43,8 @@ def server():
 
 @pytest.fixture(scope="module")
 def browser():
-    profile = Path(tempfile.mkdtemp(prefix="rlbook-chromium-"))
-    proc = subprocess.Popen(
-        [CHROMIUM, *FLAGS, f"--user-data-dir={profile}", "about:blank"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    try:
-        port_file, deadline = profile / "DevToolsActivePort", time.monotonic() + 60
-        while not port_file.is_file() or len(port_file.read_text().split()) < 2:
-            if time.monotonic() > deadline or proc.poll() is not None:
-                raise RuntimeError("chromium did not open its DevTools port")
-            time.sleep(0.1)
-        port = port_file.read_text().split()[0]
-        with urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list") as r:
-            target = next(t for t in json.load(r) if t["type"] == "page")
-        tools = DevTools(target["webSocketDebuggerUrl"])
-        tools.call("Network.enable")
-        tools.call("Page.enable")
-        tools.call("Runtime.enable")
+    with chromium(CHROMIUM) as tools:
         yield tools
-        tools.ws.close()
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-        shutil.rmtree(profile, ignore_errors=True)
 
 
 def open_page(tools, url):
@@ -137,20 +52,7 @@ def open_page(tools, url):
     tools.events.clear()
     tools.call("Page.navigate", url=url)
     tools.wait_for("Page.loadEventFired")
-    if tools.js("!!document.querySelector('script[src*=\"MathJax.js\"]')"):
-        deadline = time.monotonic() + 60
-        while not tools.js("!!(window.MathJax && MathJax.Hub)"):
-            assert time.monotonic() < deadline, f"MathJax did not start on {url}"
-            time.sleep(0.2)
-        deadline = time.monotonic() + 30
-        while not tools.js(
-            "MathJax.Hub.queue.pending === 0 && MathJax.Hub.queue.running === 0 && "
-            "document.querySelectorAll('.MathJax_Processing').length === 0 && "
-            "!!document.querySelector('.MathJax, .MathJax_Display')"
-        ):
-            assert time.monotonic() < deadline, f"MathJax did not finish on {url}"
-            time.sleep(0.3)
-    time.sleep(0.3)
+    assert tools.js(MATH_DONE), f"MathJax did not start on {url}"
     time.sleep(0.3)
     tools.js("1")  # collect the events that arrived meanwhile
     origin = url.split("/", 3)[:3]
@@ -181,17 +83,13 @@ def test_every_student_page_loads_offline_with_math_typeset(server, browser):
     report = {}
     for name in names:
         failed = open_page(browser, base + name)
-        # Sphinx's math elements (MathJax's own output also has spans of class math)
+        # Sphinx's math elements, each typeset by MathJax 3 into an mjx-container
         source = "[...document.querySelectorAll('.math.notranslate')]"
         math = browser.js(f"{source}.length")
         typeset = browser.js(
-            f"{source}.filter(m => m.querySelector('.MathJax, .MathJax_Display'))"
-            ".length"
+            f"{source}.filter(m => m.querySelector('mjx-container')).length"
         )
-        errors = browser.js(
-            "document.querySelectorAll('.MathJax .merror, .MathJax_Error, .noError')"
-            ".length"
-        )
+        errors = browser.js("document.querySelectorAll('mjx-merror').length")
         title = browser.js("document.title")
         report[name] = (failed, math, typeset, errors, title)
     assert {n: r[0] for n, r in report.items() if r[0]} == {}
@@ -246,13 +144,17 @@ FIT = """(() => {
     for (const m of document.querySelectorAll('div.math.notranslate')) {
         const box = m.getBoundingClientRect();
         let right = box.left;
-        for (const e of m.querySelectorAll('.MathJax span, .MathJax_Display span')) {
+        for (const e of m.querySelectorAll('mjx-math, mjx-math *')) {
             const r = e.getBoundingClientRect();
             if (r.width > 0) right = Math.max(right, r.right);
         }
-        const scrolls = ['auto', 'scroll'].includes(getComputedStyle(m).overflowX);
-        out.push([Math.round(right - box.left), m.scrollWidth, m.clientWidth,
-                  scrolls, (m.textContent || '').trim().slice(0, 40)]);
+        const content = Math.round(right - box.left);
+        // the box itself or the container inside it may be the one that scrolls
+        const scrolls = [m, ...m.querySelectorAll('mjx-container')].some(e =>
+            ['auto', 'scroll'].includes(getComputedStyle(e).overflowX)
+            && e.scrollWidth + 1
+                >= content - (e.getBoundingClientRect().left - box.left));
+        out.push([content, m.clientWidth, scrolls, (m.textContent || '').slice(0, 40)]);
     }
     return [document.documentElement.scrollWidth, window.innerWidth, out];
 })()"""
@@ -272,17 +174,15 @@ def test_display_equations_fit_or_scroll(server, browser, width):
     )
     try:
         cut, sideways, measured = [], [], 0
-        for path in sorted(site.glob("[0-9][0-9]_*.html")):
-            assert open_page(browser, base + path.name) == []
+        for name in ["index.html"] + sorted(p.name for p in site.glob("[0-9]*.html")):
+            assert open_page(browser, base + name) == []
             page_width, window, maths = browser.js(FIT)
             if page_width > window:
-                sideways.append(f"{path.name}: page {page_width} px > {window} px")
-            for content, scroll, client, scrolls, text in maths:
+                sideways.append(f"{name}: page {page_width} px > {window} px")
+            for content, client, scrolls, text in maths:
                 measured += 1
-                if content <= client + 1:
-                    continue  # fits
-                if not scrolls or scroll + 1 < content:
-                    cut.append(f"{path.name}: {content} px in {client} px: {text}")
+                if content > client + 1 and not scrolls:
+                    cut.append(f"{name}: {content} px in {client} px: {text}")
         assert measured > 20
         assert cut == [] and sideways == []
     finally:

@@ -3,7 +3,7 @@
 :func:`build_site` reads the executed chapters, prepares one Sphinx source folder per
 edition (the student transformation, explorers as static HTML, a generated front
 page), lets Sphinx build each, and finishes with what Sphinx does not do: a local
-MathJax 2 copy, the student notebooks behind each page's download button, and the
+MathJax 3 copy, the student notebooks behind each page's download button, and the
 output folder replaced as a whole.
 """
 
@@ -20,30 +20,32 @@ from typing import Any
 
 from rlbook.course.book_widgets import render_recipes, static_widget_outputs
 from rlbook.course.hygiene import (
+    BEGIN,
+    END,
     _source,
     notebook_paths,
     student_page,
     student_version,
 )
+from rlbook.course.pack import PACK_NAME, pack_files, write_pack
 
-__all__ = ["EDITIONS", "MARKER", "build_site", "chapter_info", "read_notebooks"]
+__all__ = [
+    "EDITIONS",
+    "MARKER",
+    "PDF_NAMES",
+    "build_site",
+    "chapter_info",
+    "read_notebooks",
+]
 
 EDITIONS = ("student", "instructor")
 #: A file every build leaves in its output folder: only such a folder is replaced.
 MARKER = ".rlbook-build"
 _STATIC = Path(__file__).parent / "static"
-_MATHJAX = "mathjax/MathJax.js?config=TeX-AMS-MML_HTMLorMML-full,Safe"
-_TEX_FONT_SELECTORS = [
-    *(
-        f'[class="MJX-tex-{v}"]'
-        for v in ("oldstyle", "oldstyle-bold", "caligraphic", "caligraphic-bold")
-    ),
-    *(
-        f'[mathvariant="{v}"]'
-        for v in ("double-struck", "script", "fraktur", "bold-script", "bold-fraktur")
-    ),
-]
+_MATHJAX = "mathjax/tex-chtml-full.js"
 _BOOK = "rlbook — reinforcement learning, chapter by chapter"
+#: The whole-book PDF of each edition, at the root of its site.
+PDF_NAMES = {e: f"rlbook-{e}.pdf" for e in EDITIONS}
 
 
 def read_notebooks(folder: str | Path) -> dict[str, dict[str, Any]]:
@@ -57,7 +59,7 @@ def read_notebooks(folder: str | Path) -> dict[str, dict[str, Any]]:
     """
     import nbformat
 
-    paths = notebook_paths(folder, "[0-9][0-9]_*.ipynb", "notebooks")
+    paths = notebook_paths(folder, "[0-9][0-9]_*.ipynb", "--notebooks")
     chapters = {}
     for path in paths:
         try:
@@ -76,7 +78,9 @@ def chapter_info(nb: dict[str, Any]) -> dict[str, str]:
     """Title, one-line summary and run time read from a chapter's first cell.
 
     The summary is the first clause of "**After this chapter you can** ..."; the
-    run time is the "**Runs in** ..." sentence.
+    run time is the "**Runs in** ..." sentence, ``time`` its "about N seconds" as
+    "about N s", ``calibration`` its "on the reference machine (...)" part and
+    ``assumes`` the "**Assumes** ..." sentence.
     """
     head = _source(nb["cells"][0])
     title = head.lstrip().splitlines()[0].lstrip("#").strip()
@@ -88,43 +92,132 @@ def chapter_info(nb: dict[str, Any]) -> dict[str, str]:
         summary = re.split(r";|\. |, and (?=[a-z]+ )|\s- ", summary)[0].rstrip(" .,")
         summary = "You can " + summary + "."
     runs = re.search(r"\*\*Runs in\*\*\s*(.+?\.)(?:\s|$)", text)
+    runtime = f"Runs in {runs.group(1)}" if runs else ""
+    about = re.search(r"about (\d+(?:\.\d+)?) (second|minute)s?", runtime)
+    calib = re.search(r"on the reference machine \(.*? ms\)", runtime)
+    assumes = re.search(r"\*\*Assumes\*\*\s*(.+?)(?:\*\*|$)", text)
     return {
         "title": title,
         "summary": summary,
-        "runtime": f"Runs in {runs.group(1)}" if runs else "",
+        "runtime": runtime,
+        "time": f"about {about.group(1)} {about.group(2)[0]}"
+        + ("in" if about and about.group(2) == "minute" else "")
+        if about
+        else "",
+        "calibration": calib.group(0) if calib else "",
+        "assumes": assumes.group(1).strip() if assumes else "",
     }
 
 
-def _front_page(chapters: dict[str, dict[str, Any]], edition: str) -> str:
-    notes = {
-        "student": (
-            "Student edition. Each chapter shows its results; the exercises are left "
-            "for you. Every page's download button (top right) gives its notebook "
-            "with the answers removed: open it in JupyterLab, write your answer where "
-            "it says `raise NotImplementedError`, and run the check cell below it."
-        ),
-        "instructor": (
-            "Instructor edition: the chapters with their solutions, each folded under "
-            '"Show solution". The student edition is built beside this one.'
-        ),
-    }
-    lines = [
-        f"# {_BOOK}",
-        "",
-        "A reinforcement-learning course you run on a laptop CPU with no network: "
-        "from the agent–environment loop through Markov decision processes, dynamic "
-        "programming and tabular Q-learning to the CS229 inverted pendulum, backed by "
-        "the small tested Python package `rlbook` that the chapters import.",
-        "",
-        "```{container} rlbook-edition",
-        notes[edition],
-        "```",
-        "",
-        "## Chapters",
-        "",
-    ]
-    for stem, nb in chapters.items():
-        info = chapter_info(nb)
+_PUBLISH = """\
+Build both editions with `python -m rlbook.course build --out _build` (about half a
+minute; add `--execute` to run every chapter first). Publish `_build/student/` to
+the class: it is a folder of static pages that works from any web server or as
+plain files, offline, and it holds the student pack (`rlbook-course.zip`) and
+{student_pdf}. Keep `_build/instructor/` to yourself and your teaching assistants:
+it shows every solution{instructor_pdf}. Both folders are rebuilt byte for byte
+from one commit, so a rebuild changes only what the chapters changed.
+"""
+
+_EXERCISES = """\
+Every chapter has exercises, numbered "Exercise N.k". In the notebook an exercise
+is a code cell that says `raise NotImplementedError` where your answer goes; the
+cell after it is its **check**, which calls a `check_...` function from
+`rlbook.checks` on your answer. A check prints one short success line, or stops
+with a hint saying what is wrong; until you have written anything it prints that
+the exercise is not attempted yet. Everything else in a chapter runs whether or
+not you have solved its exercises, so you can read and run a chapter first and
+come back to them. In this book the figures with a slider show frames rendered
+when the book was built; in JupyterLab every explorer is live.
+"""
+
+
+def _install(edition: str, pdf: bool) -> list[str]:
+    """The front page's "Install and open" text for ``edition``."""
+    lines: list[str] = []
+    if edition == "student":
+        lines += [
+            f'Download the <a href="{PACK_NAME}">course pack ({PACK_NAME})</a>, unpack '
+            "it, and in its folder (ideally in a fresh virtual environment) run",
+            "",
+            "```bash",
+            "python -m pip install -r environment.txt",
+            "python -m jupyter lab notebooks/",
+            "```",
+            "",
+            "The first command installs the course's packages and `rlbook` from the "
+            "pack; the second opens the chapters. Work through them in order.",
+        ]
+        if pdf:
+            lines += [
+                "",
+                f'The whole book is also <a href="{PDF_NAMES[edition]}">one PDF</a> '
+                "(without solutions).",
+            ]
+    else:
+        lines += [
+            "From a clone of the course's repository: "
+            "`python -m pip install -r environment.txt`, then "
+            "`python -m jupyter lab notebooks/`. Students get the same from the "
+            "student edition's course pack.",
+            "",
+            "### Publishing both editions",
+            "",
+            _PUBLISH.format(
+                student_pdf="the book as one PDF without solutions"
+                if pdf
+                else "no PDF (no chromium was found when it was built)",
+                instructor_pdf=(
+                    f', and <a href="{PDF_NAMES[edition]}">its PDF</a> is the answer '
+                    "key, with every solution unfolded"
+                )
+                if pdf
+                else "",
+            ),
+        ]
+    return lines
+
+
+_NOTES = {
+    "student": (
+        "Student edition. Each chapter shows its results; the exercises are left "
+        "for you. The course pack below holds every chapter as a notebook with "
+        "the answers removed; each page's download menu (top right) also gives "
+        "its own notebook."
+    ),
+    "instructor": (
+        "Instructor edition: the chapters with their solutions, each folded under "
+        '"Show solution" (unfolded when printed). The '
+        '<a href="../student/index.html">student edition</a> is built beside this '
+        "one; publish that one to the class."
+    ),
+}
+
+_INTRO = (
+    "A reinforcement-learning course in {n} chapters, each a Jupyter notebook that "
+    "runs on a laptop CPU with no network, backed by `rlbook`, the small tested "
+    "Python package the chapters import. It starts from the agent–environment loop "
+    "and goes through Markov decision processes, dynamic programming, "
+    "temporal-difference learning and function approximation to policy-gradient "
+    "methods and the CS229 inverted pendulum; every algorithm is checked against an "
+    "independent truth and every learning claim rests on many seeds."
+)
+
+_BEFORE = (
+    "You need Python (functions, loops, classes) and a little numpy; probability "
+    "as far as expectations and conditional probabilities; and, from the chapters "
+    "on neural networks and policy gradients on, derivatives and the chain rule. "
+    "No machine-learning background is assumed. Each chapter's first cell says "
+    "which earlier chapters it builds on. You need Python 3.10 or newer."
+)
+
+
+def _syllabus(chapters: dict[str, dict[str, Any]]) -> list[str]:
+    """One card per chapter (title, summary, run time), then the calibration of
+    the run times, once."""
+    infos = {stem: chapter_info(nb) for stem, nb in chapters.items()}
+    lines = []
+    for stem, info in infos.items():
         lines += [
             "````{container} rlbook-card",
             f"**[{info['title']}]({stem}.ipynb)**",
@@ -132,22 +225,97 @@ def _front_page(chapters: dict[str, dict[str, Any]], edition: str) -> str:
             info["summary"],
             "",
             "```{container} rlbook-runtime",
-            info["runtime"],
+            f"Runs in {info['time']}." if info["time"] else "",
             "```",
             "````",
             "",
         ]
-    lines += ["```{toctree}", ":hidden:", ":maxdepth: 2", "", *chapters, "```", ""]
+    calibration = next(
+        (i["calibration"] for i in infos.values() if i["calibration"]),
+        "on the reference machine",
+    )
+    return [
+        *lines,
+        f"Run times are for a whole chapter under nbval {calibration}; a laptop is "
+        "usually faster.",
+    ]
+
+
+def _front_page(
+    chapters: dict[str, dict[str, Any]], edition: str, pdf: bool = False
+) -> str:
+    """The generated ``index.md``: what the course is, the syllabus from the
+    chapters' headers, prerequisites, install, exercises, the hidden toctree."""
+    lines = [
+        f"# {_BOOK}",
+        "",
+        _INTRO.format(n=len(chapters)),
+        "",
+        "```{container} rlbook-edition",
+        _NOTES[edition],
+        "```",
+        "",
+        "## Syllabus",
+        "",
+        *_syllabus(chapters),
+        "",
+        "## Before you start",
+        "",
+        _BEFORE,
+        "",
+        "## Install and open",
+        "",
+        *_install(edition, pdf),
+        "",
+        "## Exercises and checks",
+        "",
+        _EXERCISES,
+        "```{toctree}",
+        ":hidden:",
+        ":maxdepth: 2",
+        "",
+        *chapters,
+        "```",
+        "",
+    ]
     return "\n".join(lines)
 
 
-def _conf(edition: str) -> str:
+def _downloads(edition: str, pdf: bool) -> list[tuple[str, str, str, str]]:
+    """The download-menu entries every page of ``edition`` gets."""
+    entries = []
+    if edition == "student":
+        entries.append(
+            (
+                "course .zip",
+                PACK_NAME,
+                "The student pack: notebooks, data, rlbook and how to install them",
+                "fas fa-file-zipper",
+            )
+        )
+    if pdf:
+        what = "with every solution" if edition == "instructor" else "no solutions"
+        entries.append(
+            (
+                "book .pdf",
+                PDF_NAMES[edition],
+                f"The whole book as one PDF ({what})",
+                "fas fa-book",
+            )
+        )
+    return entries
+
+
+def _conf(edition: str, pdf: bool = False) -> str:
     settings: dict[str, Any] = {
         "project": "rlbook",
         "author": "rlbook",
         "copyright": "rlbook authors",
         "html_title": f"rlbook ({edition} edition)",
-        "extensions": ["myst_nb"],
+        "extensions": ["myst_nb", "sphinx_copybutton", "rlbook.course.book_ext"],
+        # a copy button on the code cells (not on their outputs)
+        "copybutton_selector": "div.cell_input div.highlight pre",
+        "rlbook_downloads": _downloads(edition, pdf),
         "exclude_patterns": ["_build", "**.ipynb_checkpoints"],
         "nb_execution_mode": "off",
         "nb_ipywidgets_js": {},
@@ -157,23 +325,7 @@ def _conf(edition: str) -> str:
         "myst_update_mathjax": False,
         "myst_enable_extensions": ["dollarmath", "amsmath"],
         "mathjax_path": _MATHJAX,
-        "mathjax3_config": None,
-        "mathjax2_config": {
-            "tex2jax": {"processEscapes": True},
-            # the hidden MathML for screen readers asks for TeX fonts by variant;
-            # the package ships only STIX-Web, which the visible math uses
-            "NativeMML": {
-                "styles": {
-                    sel: {"font-family": "inherit"} for sel in _TEX_FONT_SELECTORS
-                }
-            },
-            "HTML-CSS": {
-                "availableFonts": ["STIX-Web"],
-                "preferredFont": "STIX-Web",
-                "webFont": "STIX-Web",
-                "imageFont": None,
-            },
-        },
+        "mathjax3_config": {"chtml": {"matchFontHeight": True}},
         "html_theme": "sphinx_book_theme",
         "html_theme_options": {
             "use_download_button": True,
@@ -183,6 +335,7 @@ def _conf(edition: str) -> str:
             "navigation_with_keys": True,
         },
         "html_static_path": ["_static"],
+        "html_extra_path": ["_extra"],
         "html_favicon": "_static/favicon.svg",
         "html_css_files": ["rlbook.css"],
         "html_js_files": ["rlbook-explorer.js"],
@@ -196,19 +349,31 @@ def _conf(edition: str) -> str:
     return f"# Generated by python -m rlbook.course build\n{body}\n"
 
 
+def _without_markers(src: str) -> str:
+    """``src`` without its ``### BEGIN/END SOLUTION`` lines (the instructor's page
+    shows the answer, not the markers)."""
+    keep = [ln for ln in src.split("\n") if not ln.strip().startswith((BEGIN, END))]
+    return "\n".join(keep)
+
+
 def _stage(
     src: Path,
     chapters: dict[str, dict[str, Any]],
     edition: str,
     frames: dict[str, str],
+    extra: dict[str, bytes],
+    pdf: bool,
 ) -> None:
     import nbformat
 
     (src / "_static").mkdir(parents=True)
     for asset in sorted(_STATIC.iterdir()):
         shutil.copyfile(asset, src / "_static" / asset.name)
-    (src / "conf.py").write_text(_conf(edition), encoding="utf-8")
-    (src / "index.md").write_text(_front_page(chapters, edition), encoding="utf-8")
+    (src / "_extra").mkdir()
+    for name, data in extra.items():
+        (src / "_extra" / name).write_bytes(data)
+    (src / "conf.py").write_text(_conf(edition, pdf), encoding="utf-8")
+    (src / "index.md").write_text(_front_page(chapters, edition, pdf), encoding="utf-8")
     for stem, nb in chapters.items():
         if edition == "student":
             page = student_page(nb, f"{stem}.ipynb")
@@ -217,12 +382,20 @@ def _stage(
             for cell in page["cells"]:
                 if "solution" in cell.get("metadata", {}).get("tags", []):
                     cell["metadata"]["tags"] = [*cell["metadata"]["tags"], "hide-input"]
+                    cell["source"] = _without_markers(_source(cell))
         static_widget_outputs(page, frames)
         nbformat.write(nbformat.from_dict(page), src / f"{stem}.ipynb")
 
 
-def _sphinx(src: Path, out: Path, doctrees: Path) -> list[str]:
-    """Build ``src`` into ``out``; returns Sphinx's warnings."""
+def _sphinx(src: Path, out: Path, doctrees: Path, builder: str = "html") -> list[str]:
+    """Build ``src`` into ``out`` with ``builder`` (a second builder reuses the
+    parsed chapters in ``doctrees``); returns Sphinx's warnings.
+
+    Raises
+    ------
+    RuntimeError
+        With Sphinx's first error line when the build fails.
+    """
     from sphinx.application import Sphinx
     from sphinx.util.console import nocolor
     from sphinx.util.docutils import docutils_namespace, patch_docutils
@@ -231,43 +404,78 @@ def _sphinx(src: Path, out: Path, doctrees: Path) -> list[str]:
 
     status, warnings = io.StringIO(), io.StringIO()
     with patch_docutils(src), docutils_namespace():
-        app = Sphinx(
-            str(src),
-            str(src),
-            str(out),
-            str(doctrees),
-            "html",
-            status=status,
-            warning=warnings,
-            freshenv=True,
-        )
-        app.build(force_all=True)
+        try:
+            app = Sphinx(
+                str(src),
+                str(src),
+                str(out),
+                str(doctrees),
+                builder,
+                status=status,
+                warning=warnings,
+                freshenv=builder == "html",
+            )
+            app.build(force_all=True)
+        except Exception as err:  # Sphinx raises many types; report one line
+            # the first line says what, the last (a traceback's) why
+            lines = [ln.strip() for ln in str(err).splitlines() if ln.strip()]
+            lines = lines or [type(err).__name__]
+            what = lines[0] + (f" {lines[-1]}" if len(lines) > 1 else "")
+            raise RuntimeError(f"Sphinx failed: {what}") from None
         if app.statuscode:
-            raise RuntimeError("Sphinx failed:\n" + warnings.getvalue())
+            lines = [w for w in warnings.getvalue().splitlines() if w.strip()]
+            raise RuntimeError(
+                "Sphinx failed: " + (lines[0] if lines else "see its output")
+            )
     return [w for w in warnings.getvalue().splitlines() if w.strip()]
 
 
+#: The parts of the MathJax 3 package a page can load: the combined TeX + CHTML
+#: component, its fonts, and what its menu loads on demand.
+_MATHJAX_PARTS = (
+    "tex-chtml-full.js",
+    "output/chtml/fonts",
+    "input",
+    "a11y",
+    "sre",
+    "ui",
+)
+
+
 def _mathjax_tree() -> Path:
+    """The MathJax 3 files of the ``sphinx-mathjax-offline`` package."""
+    from importlib import metadata
+
     try:
-        import jupyter_server_mathjax
-    except ImportError as err:
+        dist = metadata.distribution("sphinx-mathjax-offline")
+    except metadata.PackageNotFoundError:
         raise RuntimeError(
-            "the book needs MathJax 2.7 from the jupyter-server-mathjax package: "
+            "the book needs MathJax 3 from the sphinx-mathjax-offline package: "
             "python -m pip install -r environment.txt"
-        ) from err
-    static = Path(jupyter_server_mathjax.__file__).parent / "static"
-    if not (static / "MathJax.js").is_file():
+        ) from None
+    static = Path(dist.locate_file("sphinx-mathjax-offline/static/mathjax"))
+    if not (static / _MATHJAX_PARTS[0]).is_file():
         raise RuntimeError(
-            f"no MathJax.js in the jupyter-server-mathjax package {static}"
+            f"no {_MATHJAX_PARTS[0]} in the package sphinx-mathjax-offline"
         )
     return static
+
+
+def _copy_mathjax(site: Path) -> None:
+    tree, target = _mathjax_tree(), site / "_static" / "mathjax"
+    for part in _MATHJAX_PARTS:
+        if (tree / part).is_dir():
+            shutil.copytree(tree / part, target / part)
+        else:
+            target.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(tree / part, target / part)
 
 
 def _finish(site: Path, chapters: dict[str, dict[str, Any]], edition: str) -> None:
     """Local MathJax, the downloadable notebooks, no build caches."""
     import nbformat
 
-    shutil.copytree(_mathjax_tree(), site / "_static" / "mathjax")
+    _copy_mathjax(site)
     for stem, nb in chapters.items():
         keep = student_version(nb, f"{stem}.ipynb") if edition == "student" else nb
         nbformat.write(nbformat.from_dict(keep), site / "_sources" / f"{stem}.ipynb")
@@ -275,19 +483,39 @@ def _finish(site: Path, chapters: dict[str, dict[str, Any]], edition: str) -> No
     shutil.rmtree(site / ".doctrees", ignore_errors=True)
 
 
+def _inside(target: Path, folder: Path) -> bool:
+    return target == folder or folder in target.parents
+
+
 def _check_out(out: Path, notebooks: Path) -> None:
+    """Refuse an output folder the build must not replace or cannot write,
+    before any work; creates its missing parents."""
     if out.exists() and not out.is_dir():
-        raise ValueError(f"out: {str(out)!r} is a file, not a folder")
+        raise ValueError(f"--out: {str(out)!r} is a file, not a folder")
     if out.is_dir() and any(out.iterdir()) and not (out / MARKER).is_file():
         raise ValueError(
-            f"out: {str(out)!r} holds other files and is not a previous build "
+            f"--out: {str(out)!r} holds other files and is not a previous build "
             f"(no {MARKER} in it); the build replaces its output folder as a whole, "
             "so give an empty or new folder, e.g. --out _build"
         )
     target = out.resolve()
     for keep, what in ((notebooks.resolve(), "the notebooks"), (Path.cwd(), "this")):
         if target == keep or target in keep.parents:
-            raise ValueError(f"out: {str(out)!r} would replace {what} folder")
+            raise ValueError(f"--out: {str(out)!r} would replace {what} folder")
+    for keep in (notebooks.resolve(), (notebooks.parent / "data").resolve()):
+        if _inside(target, keep):
+            raise ValueError(
+                f"--out: {str(out)!r} is inside {str(keep.name)!r}/, where the built "
+                "notebooks would be taken for chapters (and collected by pytest); "
+                "build outside it, e.g. --out _build"
+            )
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryDirectory(prefix=".rlbook-", dir=out.parent).cleanup()
+    except OSError as err:
+        raise ValueError(
+            f"--out: cannot write in {str(out.parent)!r}: {err.strerror or err}"
+        ) from None
 
 
 def _execute(chapters: dict[str, dict[str, Any]], folder: Path) -> None:
@@ -305,33 +533,95 @@ def _execute(chapters: dict[str, dict[str, Any]], folder: Path) -> None:
         chapters[stem] = json.loads(nbformat.writes(node))
 
 
+def _pack(
+    students: dict[str, dict[str, Any]], notebooks: Path, chapters: dict[str, Any]
+) -> bytes:
+    """The student pack's bytes: the student notebooks as the build writes them,
+    ``data/`` beside ``notebooks``, and the rlbook source tree being used."""
+    import nbformat
+
+    import rlbook
+
+    root = Path(rlbook.__file__).resolve().parents[1]
+    # the bytes nbformat.write gives the notebooks/ folder
+    texts = {
+        s: nbformat.writes(nbformat.from_dict(nb)) + "\n" for s, nb in students.items()
+    }
+    titles = {s: chapter_info(nb)["title"] for s, nb in chapters.items()}
+    files = pack_files(texts, notebooks.parent / "data", root, titles)
+    buffer = io.BytesIO()
+    write_pack(buffer, files)
+    return buffer.getvalue()
+
+
+def _edition(
+    tmp: Path,
+    chapters: dict[str, dict[str, Any]],
+    edition: str,
+    frames: dict[str, str],
+    extra: dict[str, bytes],
+    pdf: bool,
+) -> tuple[Path, list[str]]:
+    """Build one edition under ``tmp``; returns its site folder and the warnings."""
+    src, doctrees = tmp / "src" / edition, tmp / "doctrees" / edition
+    _stage(src, chapters, edition, frames, extra, pdf)
+    # myst-nb writes beside the output folder (jupyter_execute/): keep it out
+    html = tmp / "html" / edition / edition
+    warnings = _sphinx(src, html, doctrees)
+    _finish(html, chapters, edition)
+    if pdf:
+        from rlbook.course.pdf import print_pdf
+
+        single = tmp / "single" / edition / edition
+        warnings += _sphinx(src, single, doctrees, builder="singlehtml")
+        _copy_mathjax(single)
+        print_pdf(single, "index.html", html / PDF_NAMES[edition])
+    return html, warnings
+
+
+def _replace(new: Path, out: Path, aside: Path) -> None:
+    """Put ``new`` in the place of ``out``; the old ``out`` is moved to ``aside``
+    first, so there is always a whole site at ``out`` or the old one beside it."""
+    if out.exists():
+        os.replace(out, aside)
+    os.replace(new, out)
+
+
 def build_site(
     notebooks: str | Path = "notebooks",
     out: str | Path = "_build",
     *,
     execute: bool = False,
+    pdf: bool | None = None,
 ) -> dict[str, Any]:
     """Build ``out/student/`` and ``out/instructor/`` from the executed chapters.
 
     Also writes ``out/notebooks/`` (the student notebooks) and ``out/data/`` (a copy
     of the ``data/`` folder beside ``notebooks``, so the student notebooks'
-    ``../data/...`` paths resolve). ``out`` is replaced as a whole: it must be new,
-    empty or a previous build. Nothing is executed unless ``execute``.
+    ``../data/...`` paths resolve); the student site holds the student pack
+    (:data:`~rlbook.course.pack.PACK_NAME`) and, with ``pdf``, each site its
+    whole-book PDF (:data:`PDF_NAMES`; ``pdf=None``: when chromium is on PATH).
+    ``out`` is replaced as a whole: it must be new, empty or a previous build.
+    Nothing is executed unless ``execute``.
 
     Returns
     -------
     dict
-        ``{"out": Path, "pages": [...], "warnings": [...]}``: the HTML pages
-        written (relative to ``out``) and Sphinx's warnings.
+        ``{"out": Path, "pages": [...], "warnings": [...], "pdfs": [...]}``: the
+        HTML pages and PDFs written (relative to ``out``) and Sphinx's warnings.
 
     Raises
     ------
     ValueError
         For a notebooks folder without chapters, a chapter that does not parse, a
-        solution cell that breaks the marker rule, an ``out`` that is a file or a
-        folder holding other things.
+        solution cell that breaks the marker rule, an ``out`` that is a file, a
+        folder holding other things, inside the notebooks or data, or not writable.
+    RuntimeError
+        When Sphinx fails (its first error), or the PDF cannot be printed.
     """
     import nbformat
+
+    from rlbook.course.pdf import find_chromium
 
     notebooks, out = Path(notebooks), Path(out)
     _check_out(out, notebooks)
@@ -339,7 +629,8 @@ def build_site(
     if execute:
         _execute(chapters, notebooks)
     students = {s: student_version(nb, f"{s}.ipynb") for s, nb in chapters.items()}
-    out.parent.mkdir(parents=True, exist_ok=True)
+    pdf = find_chromium() is not None if pdf is None else pdf
+    pack = _pack(students, notebooks, chapters)
     warnings: list[str] = []
     # explorer recipe -> HTML, rendered once for both editions
     frames = render_recipes(list(chapters.values()))
@@ -347,14 +638,10 @@ def build_site(
         tmp_path, new = Path(tmp), Path(tmp) / "out"
         new.mkdir()
         for edition in EDITIONS:
-            src = tmp_path / "src" / edition
-            _stage(src, chapters, edition, frames)
-            # myst-nb writes beside the output folder (jupyter_execute/): keep it
-            # out of the build
-            html = tmp_path / "html" / edition / edition
-            warnings += _sphinx(src, html, tmp_path / "doctrees" / edition)
-            _finish(html, chapters, edition)
-            os.replace(html, new / edition)
+            extra = {PACK_NAME: pack} if edition == "student" else {}
+            site, found = _edition(tmp_path, chapters, edition, frames, extra, pdf)
+            warnings += found
+            os.replace(site, new / edition)
         (new / "notebooks").mkdir()
         for stem, nb in students.items():
             nbformat.write(nbformat.from_dict(nb), new / "notebooks" / f"{stem}.ipynb")
@@ -362,8 +649,7 @@ def build_site(
         if data.is_dir():
             shutil.copytree(data, new / "data")
         (new / MARKER).write_text("rlbook course build\n", encoding="utf-8")
-        if out.exists():
-            shutil.rmtree(out)
-        os.replace(new, out)
+        _replace(new, out, tmp_path / "previous")
     pages = sorted(str(p.relative_to(out)) for p in out.rglob("*.html"))
-    return {"out": out, "pages": pages, "warnings": warnings}
+    pdfs = sorted(str(p.relative_to(out)) for p in out.glob("*/rlbook-*.pdf"))
+    return {"out": out, "pages": pages, "warnings": warnings, "pdfs": pdfs}

@@ -16,3 +16,19 @@ document.addEventListener("DOMContentLoaded", function () {
     show();
   });
 });
+
+// Printing (or saving as PDF) unfolds every folded block, the instructor's
+// solutions included, and folds back afterwards what was folded.
+(function () {
+  var opened = [];
+  window.addEventListener("beforeprint", function () {
+    opened = Array.prototype.filter.call(document.querySelectorAll("details"), function (d) {
+      return !d.open;
+    });
+    opened.forEach(function (d) { d.open = true; });
+  });
+  window.addEventListener("afterprint", function () {
+    opened.forEach(function (d) { d.open = false; });
+    opened = [];
+  });
+})();

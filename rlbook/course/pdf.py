@@ -1,0 +1,215 @@
+"""A whole-book PDF: Sphinx's single-page build printed by headless Chromium.
+
+:func:`print_pdf` serves a built site from 127.0.0.1, opens one page in Debian's
+``chromium`` over the DevTools protocol (``websocket-client``), waits until MathJax
+has typeset every equation, unfolds every ``<details>`` (the instructor's
+solutions) and prints the page to A4. The dates Chromium writes into the file are
+replaced by a fixed one, so two builds give the same bytes.
+"""
+
+from __future__ import annotations
+
+import base64
+import functools
+import http.server
+import json
+import re
+import shutil
+import subprocess
+import tempfile
+import threading
+import time
+import urllib.request
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "MATH_DONE",
+    "DevTools",
+    "chromium",
+    "find_chromium",
+    "print_pdf",
+    "serve",
+]
+
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--no-first-run",
+    "--disable-sync",
+    "--remote-allow-origins=*",
+    "--remote-debugging-port=0",
+    "--window-size=1200,900",
+]
+_FIXED_DATE = b"D:20000101000000+00'00'"
+#: Resolves when MathJax 3 has typeset the page (at once on a page without it).
+MATH_DONE = """(async () => {
+    if (!document.querySelector('script[src*="mathjax/"]')) return true;
+    const start = Date.now();
+    while (!(window.MathJax && MathJax.startup && MathJax.startup.promise)) {
+        if (Date.now() - start > 60000) return false;
+        await new Promise(r => setTimeout(r, 50));
+    }
+    await MathJax.startup.promise;
+    return true;
+})()"""
+
+
+def find_chromium() -> str | None:
+    """The path of ``chromium`` (or ``chromium-browser``), or None."""
+    return shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+class DevTools:
+    """A minimal DevTools-protocol client for one page target."""
+
+    def __init__(self, ws_url: str) -> None:
+        import websocket
+
+        self.ws = websocket.create_connection(ws_url, timeout=120, suppress_origin=True)
+        self.next_id, self.events = 0, []
+
+    def call(self, method: str, **params: Any) -> dict[str, Any]:
+        """Send one command; return its result (events meanwhile are kept)."""
+        self.next_id += 1
+        self.ws.send(
+            json.dumps({"id": self.next_id, "method": method, "params": params})
+        )
+        while True:
+            msg = json.loads(self.ws.recv())
+            if msg.get("id") == self.next_id:
+                if "error" in msg:
+                    raise RuntimeError(f"{method}: {msg['error']}")
+                return msg.get("result", {})
+            self.events.append(msg)
+
+    def wait_for(self, method: str, timeout: float = 60) -> None:
+        """Wait until the event ``method`` has arrived."""
+        deadline = time.monotonic() + timeout
+        try:
+            while time.monotonic() < deadline:
+                if any(e.get("method") == method for e in self.events):
+                    return
+                self.ws.settimeout(max(0.1, deadline - time.monotonic()))
+                self.events.append(json.loads(self.ws.recv()))
+        finally:
+            self.ws.settimeout(120)
+        raise TimeoutError(method)
+
+    def js(self, expression: str) -> Any:
+        """Evaluate ``expression`` in the page (awaiting a promise); its value."""
+        res = self.call(
+            "Runtime.evaluate",
+            expression=expression,
+            returnByValue=True,
+            awaitPromise=True,
+        )
+        if "exceptionDetails" in res:
+            raise RuntimeError(f"{expression}: {res['exceptionDetails']}")
+        return res["result"].get("value")
+
+
+@contextmanager
+def serve(folder: Path) -> Iterator[str]:
+    """Serve ``folder`` on 127.0.0.1; yields the base URL."""
+    handler = functools.partial(
+        type(
+            "Quiet",
+            (http.server.SimpleHTTPRequestHandler,),
+            {"log_message": lambda *a: None},
+        ),
+        directory=str(folder),
+    )
+    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    thread = threading.Thread(target=httpd.serve_forever, daemon=True)
+    thread.start()
+    try:
+        yield f"http://127.0.0.1:{httpd.server_address[1]}/"
+    finally:
+        httpd.shutdown()
+        httpd.server_close()
+
+
+@contextmanager
+def chromium(path: str | None = None) -> Iterator[DevTools]:
+    """A headless Chromium with a fresh profile; yields a client of its page."""
+    path = path or find_chromium()
+    if path is None:
+        raise RuntimeError("no chromium on PATH (Debian: apt-get install -y chromium)")
+    profile = Path(tempfile.mkdtemp(prefix="rlbook-chromium-"))
+    proc = subprocess.Popen(
+        [path, *FLAGS, f"--user-data-dir={profile}", "about:blank"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        port_file, deadline = profile / "DevToolsActivePort", time.monotonic() + 60
+        while not port_file.is_file() or len(port_file.read_text().split()) < 2:
+            if time.monotonic() > deadline or proc.poll() is not None:
+                raise RuntimeError("chromium did not open its DevTools port")
+            time.sleep(0.1)
+        port = port_file.read_text().split()[0]
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list") as r:
+            target = next(t for t in json.load(r) if t["type"] == "page")
+        tools = DevTools(target["webSocketDebuggerUrl"])
+        for domain in ("Network", "Page", "Runtime"):
+            tools.call(f"{domain}.enable")
+        try:
+            yield tools
+        finally:
+            tools.ws.close()
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        shutil.rmtree(profile, ignore_errors=True)
+
+
+def _fixed_dates(pdf: bytes) -> bytes:
+    """``pdf`` with its creation and modification dates replaced by a fixed date
+    of the same length (the cross-reference offsets stay right)."""
+
+    def fix(m: re.Match[bytes]) -> bytes:
+        date = m.group(2)
+        return m.group(1) + (_FIXED_DATE + b" " * len(date))[: len(date)] + b")"
+
+    return re.sub(rb"(/(?:CreationDate|ModDate) ?\()([^)]*)\)", fix, pdf)
+
+
+def print_pdf(site: Path, page: str, target: Path, timeout: float = 600) -> Path:
+    """Print ``site/page`` to the PDF ``target`` (A4, backgrounds, every
+    ``<details>`` open, after MathJax has finished).
+
+    Raises
+    ------
+    RuntimeError
+        If there is no chromium, or MathJax does not start.
+    """
+    with serve(site) as base, chromium() as tools:
+        tools.call("Page.navigate", url=base + page)
+        tools.wait_for("Page.loadEventFired", timeout=timeout)
+        if not tools.js(MATH_DONE):
+            raise RuntimeError(f"MathJax did not start on {page}")
+        tools.js("document.querySelectorAll('details').forEach(d => d.open = true)")
+        result = tools.call(
+            "Page.printToPDF",
+            printBackground=True,
+            paperWidth=8.27,
+            paperHeight=11.69,
+            marginTop=0.6,
+            marginBottom=0.6,
+            marginLeft=0.6,
+            marginRight=0.6,
+            displayHeaderFooter=False,
+            generateDocumentOutline=True,
+            generateTaggedPDF=True,
+        )
+    target.write_bytes(_fixed_dates(base64.b64decode(result["data"])))
+    return target

@@ -335,7 +335,13 @@ def _pdf_text(path):
         text=True,
         check=True,
     )
-    return "".join(done.stdout.split())  # code lines may wrap at the page edge
+    return _squeeze(done.stdout)
+
+
+def _squeeze(text):
+    """``text`` without whitespace and hyphens: code lines may wrap at the page
+    edge, and pdftotext drops a hyphen where a line broke after it."""
+    return "".join(text.split()).replace("-", "")
 
 
 @pytest.mark.parametrize("edition", EDITIONS)
@@ -352,14 +358,14 @@ def test_whole_book_pdf(edition):
     text = _pdf_text(pdf)
     # what any student notebook shows anyway (a line may recur in another chapter)
     shown_anyway = "".join(
-        "".join(src(c).split())
+        _squeeze(src(c))
         for p in sorted((book()["out"] / "notebooks").glob("*.ipynb"))
         for c in course(p)["cells"]
     )
     for path in NOTEBOOKS:
         title = chapter_info(course(path))["title"]
-        assert "".join(title.split()) in text, title
-        answers = ["".join(ln.split()) for ln in answer_lines(course(path))]
+        assert _squeeze(title) in text, title
+        answers = [_squeeze(ln) for ln in answer_lines(course(path))]
         shown = [ln for ln in answers if ln in text]
         if edition == "instructor":
             assert shown == answers, path.name
@@ -367,3 +373,18 @@ def test_whole_book_pdf(edition):
             assert [ln for ln in shown if ln not in shown_anyway] == [], path.name
     assert ("#YOURCODEHERE" in text) == (edition == "student")
     assert "###BEGINSOLUTION" not in text
+
+
+@pytest.mark.parametrize("edition", EDITIONS)
+def test_figures_have_a_description(edition):
+    """Every figure's alt text says what it shows (a title or its section), not
+    the image's hash."""
+    bad = []
+    for path in NOTEBOOKS:
+        for tag, attrs in page_of(edition, path).tags:
+            if tag != "img" or "rlbook-frame" in attrs.get("class", ""):
+                continue
+            alt = attrs.get("alt", "")
+            if not alt.startswith("Figure") or re.fullmatch(r"[0-9a-f]{16,}", alt):
+                bad.append(f"{path.name}: {alt!r}")
+    assert bad == []

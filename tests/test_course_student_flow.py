@@ -1,11 +1,11 @@
 """A student who has solved nothing runs each built student notebook top to bottom.
 
-The student pack installs into a fresh venv and runs a chapter there. Only the
-exercises' own (solution) cells may fail, and every check cell after an
+Only the exercises' own (solution) cells may fail, and every check cell after an
 unsolved exercise prints exactly one line, the "not attempted yet" line. The
 notebooks run with ``allow_errors`` in the current environment's kernel, two at a
 time, from the built ``notebooks/`` folder (so ``../data/`` resolves as for a
-student).
+student). The student pack is unpacked into an empty folder, installed into a
+fresh venv and runs a chapter there.
 """
 
 import functools

@@ -187,3 +187,48 @@ def test_display_equations_fit_or_scroll(server, browser, width):
         assert cut == [] and sideways == []
     finally:
         browser.call("Emulation.clearDeviceMetricsOverride")
+
+
+def test_search_summaries_show_no_raw_tex_or_theme_text(server, browser):
+    base, _ = server
+    assert open_page(browser, base + "search.html?q=bellman") == []
+    deadline = time.monotonic() + 60
+    summaries = []
+    while time.monotonic() < deadline:
+        summaries = browser.js(
+            "[...document.querySelectorAll('#search-results li .context')]"
+            ".map(p => p.textContent)"
+        )
+        done = browser.js("!!document.querySelector('#search-results .search-summary')")
+        if done and summaries:
+            break
+        time.sleep(0.3)
+    assert summaries, "no search results for 'bellman'"
+    text = " ".join(summaries)
+    assert "\\(" not in text and "\\[" not in text and "\\gamma" not in text
+    assert "Light" not in text and "System Settings" not in text
+
+
+def test_outline_fits_at_1280_px(server, browser):
+    """No chapter's right-hand outline runs off its column at 1280 px."""
+    base, site = server
+    browser.call(
+        "Emulation.setDeviceMetricsOverride",
+        width=1280,
+        height=900,
+        deviceScaleFactor=1,
+        mobile=False,
+    )
+    try:
+        wide = []
+        for path in sorted(site.glob("[0-9][0-9]_*.html")):
+            assert open_page(browser, base + path.name) == []
+            box = browser.js(
+                "(() => { const t = document.querySelector('.bd-sidebar-secondary');"
+                " return t ? [t.scrollWidth, t.clientWidth] : [0, 0]; })()"
+            )
+            if box[0] > box[1] + 1:
+                wide.append(f"{path.name}: {box[0]} px in {box[1]} px")
+        assert wide == []
+    finally:
+        browser.call("Emulation.clearDeviceMetricsOverride")

@@ -49,14 +49,52 @@ FLAGS = [
 _FIXED_DATE = b"D:20000101000000+00'00'"
 #: Resolves when MathJax 3 has typeset the page (at once on a page without it).
 MATH_DONE = """(async () => {
-    if (!document.querySelector('script[src*="mathjax/"]')) return true;
+    if (!document.querySelector('script[src*="mathjax/"]')) {
+        await document.fonts.ready;
+        return true;
+    }
     const start = Date.now();
     while (!(window.MathJax && MathJax.startup && MathJax.startup.promise)) {
         if (Date.now() - start > 60000) return false;
         await new Promise(r => setTimeout(r, 50));
     }
     await MathJax.startup.promise;
+    await document.fonts.ready;
     return true;
+})()"""
+
+
+#: Replaces every ``<details>`` by a plain block of its content (no summary), so
+#: that what it folds is printed whatever the browser does with closed blocks, and
+#: unlinks the links to the site's other files.
+UNFOLD = """document.querySelectorAll('details').forEach(d => {
+    const block = document.createElement('div');
+    block.className = d.className + ' rlbook-unfolded';
+    [...d.childNodes].forEach(n => { if (n.nodeName !== 'SUMMARY') block.append(n); });
+    d.replaceWith(block);
+});
+// a link to another file of the site means nothing in a PDF (and would carry the
+// local server's address): keep its text, drop the link; links within the page stay
+document.querySelectorAll('a[href]').forEach(a => {
+    const url = new URL(a.href, location.href);
+    if (url.origin === location.origin && url.pathname !== location.pathname) {
+        a.removeAttribute('href');
+    }
+})"""
+
+
+#: Resolves once the layout has stopped changing: fonts loaded, images decoded,
+#: two animation frames drawn, the page height the same twice in a row.
+SETTLE = """(async () => {
+    let height = -1;
+    for (let i = 0; i < 50 && height !== document.body.scrollHeight; i++) {
+        height = document.body.scrollHeight;
+        await document.fonts.ready;
+        await Promise.all([...document.images].map(im => im.decode().catch(() => 0)));
+        await new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)));
+        await new Promise(r => setTimeout(r, 200));
+    }
+    return height;
 })()"""
 
 
@@ -185,7 +223,7 @@ def _fixed_dates(pdf: bytes) -> bytes:
 
 def print_pdf(site: Path, page: str, target: Path, timeout: float = 600) -> Path:
     """Print ``site/page`` to the PDF ``target`` (A4, backgrounds, every
-    ``<details>`` open, after MathJax has finished).
+    ``<details>`` unfolded, after MathJax has finished).
 
     Raises
     ------
@@ -197,7 +235,11 @@ def print_pdf(site: Path, page: str, target: Path, timeout: float = 600) -> Path
         tools.wait_for("Page.loadEventFired", timeout=timeout)
         if not tools.js(MATH_DONE):
             raise RuntimeError(f"MathJax did not start on {page}")
-        tools.js("document.querySelectorAll('details').forEach(d => d.open = true)")
+        # lay the page out for print and let every font and image it then needs
+        # load before printing, so two prints give the same bytes
+        tools.call("Emulation.setEmulatedMedia", media="print")
+        tools.js(UNFOLD)
+        tools.js(SETTLE)
         result = tools.call(
             "Page.printToPDF",
             printBackground=True,
@@ -209,7 +251,10 @@ def print_pdf(site: Path, page: str, target: Path, timeout: float = 600) -> Path
             marginRight=0.6,
             displayHeaderFooter=False,
             generateDocumentOutline=True,
-            generateTaggedPDF=True,
+            generateTaggedPDF=False,  # its node ids change from run to run
         )
-    target.write_bytes(_fixed_dates(base64.b64decode(result["data"])))
+    pdf = _fixed_dates(base64.b64decode(result["data"]))
+    if b"127.0.0.1" in pdf:
+        raise RuntimeError(f"the PDF of {page} holds the local server's address")
+    target.write_bytes(pdf)
     return target

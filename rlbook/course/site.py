@@ -9,6 +9,7 @@ output folder replaced as a whole.
 
 from __future__ import annotations
 
+import html
 import io
 import json
 import os
@@ -325,7 +326,9 @@ def _conf(edition: str, pdf: bool = False) -> str:
         "myst_update_mathjax": False,
         "myst_enable_extensions": ["dollarmath", "amsmath"],
         "mathjax_path": _MATHJAX,
-        "mathjax3_config": {"chtml": {"matchFontHeight": True}},
+        # math scaled to a fixed size, not measured against the text font (whose
+        # loading time would move the layout by fractions of a pixel)
+        "mathjax3_config": {"chtml": {"matchFontHeight": False}},
         "html_theme": "sphinx_book_theme",
         "html_theme_options": {
             "use_download_button": True,
@@ -356,6 +359,40 @@ def _without_markers(src: str) -> str:
     return "\n".join(keep)
 
 
+_TITLE = re.compile(r"""(?:set_title|suptitle|title)\s*[=(]\s*f?["']([^"'{}]+)["']""")
+
+
+_IMG_NO_ALT = re.compile(r"<img(?![^>]*\balt=)")
+
+
+def _alt_texts(page: dict[str, Any]) -> None:
+    """Give every figure a description (in place): the titles its cell sets on its
+    axes, else the section it belongs to (myst-nb's default is the image's hash)."""
+    section = ""
+    for cell in page["cells"]:
+        text = _source(cell)
+        if cell.get("cell_type") == "markdown":
+            heads = re.findall(r"^#{1,3}\s+(.+)$", text, re.M)
+            section = heads[-1].strip() if heads else section
+            continue
+        outputs = cell.get("outputs", [])
+        titles = _TITLE.findall(text)
+        alt = "Figure: " + (
+            "; ".join(titles) if titles else f"Figure of section {section}"
+        )
+        if any("image/png" in o.get("data", {}) for o in outputs):
+            meta = cell.setdefault("metadata", {}).setdefault("mystnb", {})
+            meta.setdefault("image", {}).setdefault("alt", alt)
+        for out in outputs:  # an <img> in HTML output, e.g. an animation's frames
+            data = out.get("data", {})
+            if "text/html" in data:
+                body = data["text/html"]
+                body = "".join(body) if isinstance(body, list) else body
+                data["text/html"] = _IMG_NO_ALT.sub(
+                    f'<img alt="{html.escape(alt)} (animation)"', body
+                )
+
+
 def _stage(
     src: Path,
     chapters: dict[str, dict[str, Any]],
@@ -384,6 +421,7 @@ def _stage(
                     cell["metadata"]["tags"] = [*cell["metadata"]["tags"], "hide-input"]
                     cell["source"] = _without_markers(_source(cell))
         static_widget_outputs(page, frames)
+        _alt_texts(page)
         nbformat.write(nbformat.from_dict(page), src / f"{stem}.ipynb")
 
 

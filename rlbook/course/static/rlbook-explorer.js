@@ -32,3 +32,24 @@ document.addEventListener("DOMContentLoaded", function () {
     opened = [];
   });
 })();
+
+// Search results: the summary under each hit is the page's text; leave out the
+// theme's buttons and show math as plain words (\gamma -> gamma), not raw TeX.
+document.addEventListener("DOMContentLoaded", function () {
+  if (typeof Search === "undefined" || !Search.htmlToText) return;
+  var original = Search.htmlToText;
+  var chrome = ".theme-switch-button, .bd-header-article, .header-article-items, " +
+    ".prev-next-area, .rlbook-explorer, nav, .toctree-wrapper, .copybtn";
+  function plain(tex) {
+    return tex.replace(/\\[()[\]]/g, " ").replace(/\\([A-Za-z]+)/g, "$1")
+      .replace(/\\(.)/g, "$1").replace(/[{}]/g, "").replace(/\s+/g, " ").trim();
+  }
+  Search.htmlToText = function (html, anchor) {
+    var doc = new DOMParser().parseFromString(html, "text/html");
+    doc.querySelectorAll(chrome).forEach(function (el) { el.remove(); });
+    doc.querySelectorAll(".math").forEach(function (el) {
+      el.textContent = " " + plain(el.textContent) + " ";
+    });
+    return original(doc.documentElement.outerHTML, anchor);
+  };
+});

@@ -1,4 +1,4 @@
-"""Build and check the course: ``python -m rlbook.course build|check``.
+"""Build and check the course: ``python -m rlbook.course build|check|workbook``.
 
 ``build [--notebooks notebooks] [--out _build] [--execute] [--no-pdf]`` writes,
 from the executed chapters (nothing is re-executed unless ``--execute``):
@@ -114,6 +114,14 @@ def _parser() -> argparse.ArgumentParser:
     )
     b.add_argument(
         "--execute", action="store_true", help="run every chapter first (slow)"
+    )
+    b.add_argument(
+        "--no-pdf",
+        dest="pdf",
+        action="store_const",
+        const=False,
+        default=None,
+        help="skip the whole-book PDFs (made when chromium is on PATH)",
     )
     c = sub.add_parser(
         "check",

@@ -14,7 +14,7 @@ Ratios are of medians over repeats measured in this run. Goals: value iteration
 >= 25x faster than the loop, a full run <= 2 s.
 
 ``--out data/cs229_timing.csv`` also writes the loop-vs-vectorized table that
-chapter 7 shows (with the calibration figure of the machine that measured it).
+chapter 8 shows (with the calibration figure of the machine that measured it).
 """
 
 from __future__ import annotations

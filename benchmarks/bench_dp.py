@@ -6,7 +6,7 @@ cancels):
 * one value-iteration sweep of ``rlbook.dp.value_iteration`` (amortized over a fixed
   number of sweeps, and as a single one-sweep call with all its overhead) -- every
   sweep is one ``BellmanModel.optimality_backup``, the backup that ``q_from_v``, the
-  Bellman operators and the chapter 7 learner share,
+  Bellman operators and the chapter 8 learner share,
 * one bare numpy matrix-vector product of the model, ``P.reshape(S*A, S) @ V``,
 * one sweep of a per-state Python loop like the CS229 fragment's ``update_mdp_value``.
 

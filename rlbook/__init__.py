@@ -2,7 +2,7 @@
 
 Modules follow the chapters: :mod:`rlbook.mdp` and :mod:`rlbook.dp` (chapters 2-3),
 :mod:`rlbook.envs` (gridworlds, the CS229 cart-pole), :mod:`rlbook.tabular` and
-:mod:`rlbook.rollout` (chapter 4), :mod:`rlbook.model_based` (chapter 7), and on top
+:mod:`rlbook.rollout` (chapter 4), :mod:`rlbook.model_based` (chapter 8), and on top
 :mod:`rlbook.plots`, :mod:`rlbook.widgets`, :mod:`rlbook.checks`.
 """
 

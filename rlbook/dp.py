@@ -7,7 +7,7 @@ tensor contraction ``R + gamma * P @ V``. Terminal states (``mdp.terminal``) hav
 There is one backup primitive, :class:`BellmanModel` (built once per model, with the
 discount, the array layout and the terminal states folded in), and one sweep loop,
 :func:`optimality_sweeps`. :func:`q_from_v`, the Bellman operators and
-:func:`value_iteration` use them, and so does the model-based learner of chapter 7
+:func:`value_iteration` use them, and so does the model-based learner of chapter 8
 (``BellmanModel.from_arrays(P, R, gamma, p_layout="ss'a")`` for the CS229 handout's
 ``transition_probs[s, s', a]`` and state rewards ``R(s)``). The Markov chain of a
 policy, ``(P_pi, r_pi)``, comes from :meth:`rlbook.mdp.TabularMDP.policy_model`.
@@ -111,7 +111,7 @@ class BellmanModel:
 
     Build it with :meth:`from_mdp` or :meth:`from_arrays`; every backup in this module
     (:func:`q_from_v`, the operators, :func:`value_iteration`) and the CS229 learner
-    of chapter 7 go through :meth:`q` and :meth:`optimality_backup`. The discount and
+    of chapter 8 go through :meth:`q` and :meth:`optimality_backup`. The discount and
     the terminal states are folded into the arrays on construction: ``gP`` is
     ``gamma * P`` as one ``(S*A, S)`` matrix whose terminal rows are zero, and ``R``
     is flat with zero terminal entries, so a backup is one matrix-vector product, an

@@ -1,4 +1,4 @@
-"""Finite Markov decision processes stored as numpy arrays (chapters 2-4, 7).
+"""Finite Markov decision processes stored as numpy arrays (chapters 2-4, 8).
 
 A finite MDP is the tuple :math:`(\\mathcal S, \\mathcal A, P, R, \\gamma)`. Here it is
 

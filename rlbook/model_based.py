@@ -1,4 +1,4 @@
-"""Model-based RL from counts: the CS229 inverted-pendulum learner (chapter 7).
+"""Model-based RL from counts: the CS229 inverted-pendulum learner (chapter 8).
 
 The agent never sees the physics. It counts what happens in the 163 boxes of
 :func:`rlbook.envs.cartpole.discretize` and, every time the pole falls,
@@ -877,7 +877,7 @@ def flattened_at(steps_to_failure: Any, window: int = 30, band: float = 0.5) -> 
 def plateau_stop(
     steps_to_failure: Any, window: int = 30, rise: float = 0.1
 ) -> int | None:
-    """Where a performance-based stopping rule would stop (chapter 7, Exercise 7.10).
+    """Where a performance-based stopping rule would stop (chapter 8, Exercise 8.10).
 
     With ``m_k`` the mean of ``log(steps)`` over trials ``k - window + 1 .. k``, the
     first trial ``k >= 2 window`` with ``m_k - m_{k - window} <= rise`` (the average
@@ -912,7 +912,7 @@ def greedy_rollout(
     seed: int = 0,
     bins: StateBins = CS229_BINS,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Run the greedy controller of a learned model from ``start`` (chapter 7's
+    """Run the greedy controller of a learned model from ``start`` (chapter 8's
     animation).
 
     In every box the action is ``argmax_a sum_s' P(s'|s,a) V(s')``, as in

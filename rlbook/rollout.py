@@ -1,5 +1,5 @@
 """What every learner shares: the agent protocol, the episode loop, the result type
-(chapters 1 and 4-8).
+(chapters 1 and 4-9).
 
 An *agent* is anything with ``greedy_action(state) -> action`` (and, to run it with
 exploration, ``choose_action(state) -> action``): the :class:`Agent` protocol. The
@@ -353,7 +353,7 @@ def _check_history(history: Any) -> pd.DataFrame:
 
 @dataclass(frozen=True)
 class TrainingRun:
-    """What every training function returns (chapters 4-8).
+    """What every training function returns (chapters 4-9).
 
     Attributes
     ----------

@@ -1,6 +1,6 @@
 """Summary statistics of learning runs, shared by the learners and the plots.
 
-:func:`moving_average` smooths learning curves (chapters 4 and 7); it lives below
+:func:`moving_average` smooths learning curves (chapters 4 and 8); it lives below
 both :mod:`rlbook.model_based` and :mod:`rlbook.plots` so neither copies it.
 """
 

@@ -1,4 +1,4 @@
-"""The chapter 7 checkers accept correct answers and reject the classic wrong ones."""
+"""The chapter 8 checkers accept correct answers and reject the classic wrong ones."""
 
 import numpy as np
 import pytest
@@ -62,7 +62,7 @@ def test_unattempted_gets_one_line(check, capsys):
 def test_learner_unattempted_gets_one_line(capsys):
     checks.check_learner(mb.initialize_mdp_data, *[_unattempted] * 4)
     out = capsys.readouterr().out
-    assert out.count("\n") == 1 and "Your learner (Exercises 7.1-7.5) is not" in out
+    assert out.count("\n") == 1 and "Your learner (Exercises 8.1-8.5) is not" in out
 
 
 def test_learner_same_run(capsys):

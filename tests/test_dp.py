@@ -349,7 +349,7 @@ def test_bellman_model_q_matches_the_definition():
 
 
 def test_bellman_model_cs229_layout_and_state_rewards():
-    """transition_probs[s, s', a] with R(s): the chapter 7 learner's model."""
+    """transition_probs[s, s', a] with R(s): the chapter 8 learner's model."""
     rng = np.random.default_rng(1)
     S, A, gamma = 7, 2, 0.95
     P = rng.random((S, A, S))

@@ -1,4 +1,4 @@
-"""The conventions every exercise checker shares (chapters 1-7).
+"""The conventions every exercise checker shares (chapters 1-8).
 
 A checker is a function ``check_x(student_fn)`` decorated with :func:`checker`. It
 calls the student's function through :func:`call` (on copies of its inputs, with a

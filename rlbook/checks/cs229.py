@@ -1,4 +1,4 @@
-"""Exercise checkers for chapter 7, the CS229 inverted pendulum.
+"""Exercise checkers for chapter 8, the CS229 inverted pendulum.
 
 Each ``check_*(student_fn)`` runs the student's version of one assignment function on
 small hand-made models (through :func:`rlbook.checks._common.call`: on copies, with a
@@ -78,8 +78,8 @@ def _need_keys(data: Any, what: str) -> dict[str, Any]:
     return data
 
 
-# ------------------------------------------------------------- Exercise 7.1
-@checker("Exercise 7.1", "initialize_mdp_data")
+# ------------------------------------------------------------- Exercise 8.1
+@checker("Exercise 8.1", "initialize_mdp_data")
 def check_initialize_mdp_data(student_fn: Callable[..., dict]) -> int:
     """``initialize_mdp_data(num_states, rng)``: shapes, uniform P, zero counts and
     rewards, values in ``[0, 0.1)`` drawn from ``rng``."""
@@ -121,7 +121,7 @@ def check_initialize_mdp_data(student_fn: Callable[..., dict]) -> int:
     return 8
 
 
-# ------------------------------------------------------------- Exercise 7.2
+# ------------------------------------------------------------- Exercise 8.2
 _TIE_HINT = (
     "on a tie use `0 if rng.random() < 0.5 else 1` (one draw from the rng passed "
     "in, not np.random) and count as a tie |q0 - q1| <= mb.TIE_TOLERANCE"
@@ -232,7 +232,7 @@ def _choose(fn: Callable, state: int, data: dict, rng: np.random.Generator):
     return int(got), rng_after
 
 
-@checker("Exercise 7.2", "choose_action")
+@checker("Exercise 8.2", "choose_action")
 def check_choose_action(student_fn: Callable[..., int]) -> int:
     """``choose_action(state, mdp_data, rng)``: the action with the larger expected
     next value ``sum_s' P(s'|s,a) V(s')``, ties broken at random.
@@ -290,7 +290,7 @@ def check_choose_action(student_fn: Callable[..., int]) -> int:
     return 4
 
 
-# ------------------------------------------------------------- Exercise 7.3
+# ------------------------------------------------------------- Exercise 8.3
 def _count(fn: Callable, data: dict, transition: tuple) -> dict[str, Any]:
     got, (after, *_) = call(
         fn,
@@ -328,7 +328,7 @@ def _layout_probe(student_fn: Callable) -> None:
     )
 
 
-@checker("Exercise 7.3", "update_mdp_transition_counts_reward_counts")
+@checker("Exercise 8.3", "update_mdp_transition_counts_reward_counts")
 def check_update_mdp_transition_counts_reward_counts(
     student_fn: Callable[..., None],
 ) -> int:
@@ -376,13 +376,13 @@ def check_update_mdp_transition_counts_reward_counts(
     return 5
 
 
-# ------------------------------------------------------------- Exercise 7.4
+# ------------------------------------------------------------- Exercise 8.4
 def _estimate(fn: Callable, data: dict) -> dict[str, Any]:
     got, (after,) = call(fn, data, names=("mdp_data",), mutates=True)
     return _need_keys(_updated(got, after), "after the update")
 
 
-@checker("Exercise 7.4", "update_mdp_transition_probs_reward")
+@checker("Exercise 8.4", "update_mdp_transition_probs_reward")
 def check_update_mdp_transition_probs_reward(student_fn: Callable[..., None]) -> int:
     """``update_mdp_transition_probs_reward(mdp_data)``: maximum-likelihood P for
     tried pairs, uniform rows kept for untried ones, mean reward for visited
@@ -431,7 +431,7 @@ def check_update_mdp_transition_probs_reward(student_fn: Callable[..., None]) ->
     return 6
 
 
-# ------------------------------------------------------------- Exercise 7.5
+# ------------------------------------------------------------- Exercise 8.5
 def _random_model(seed: int, n: int = 6) -> dict[str, Any]:
     rng = np.random.default_rng(seed)
     data = ref.initialize_mdp_data(n, rng)
@@ -582,7 +582,7 @@ def _two_sweep_model(gamma: float, tol: float) -> dict[str, Any]:
     return _shifted(3, gamma, 3 * tol)
 
 
-@checker("Exercise 7.5", "update_mdp_value")
+@checker("Exercise 8.5", "update_mdp_value")
 def check_update_mdp_value(student_fn: Callable[..., bool]) -> int:
     """``update_mdp_value(mdp_data, tolerance, gamma)``: synchronous value iteration
     warm-started from ``mdp_data["value"]``, True iff it converged in one sweep.
@@ -611,7 +611,7 @@ def check_update_mdp_value(student_fn: Callable[..., bool]) -> int:
 
 
 # ------------------------------------------------------ the five together
-@checker("Your learner (Exercises 7.1-7.5)", "cs229_main_loop")
+@checker("Your learner (Exercises 8.1-8.5)", "cs229_main_loop")
 def check_learner(
     initialize: Callable,
     choose: Callable,
@@ -661,7 +661,7 @@ def check_learner(
         "so the difference is almost certainly rounding: one number that differs in "
         "its last digit (rng.random(n) / 10 instead of * 0.1, a sum in another order) "
         "can flip one tie or one one-sweep test, and the run takes another course "
-        "from there (section 7.7 shows the same with exact == ties). The chapter "
+        "from there (section 8.7 shows the same with exact == ties). The chapter "
         "goes on with rlbook's run."
     )
     return 2
@@ -676,7 +676,7 @@ def _tolerance_run(seed: int, tolerance: float) -> tuple[int, float]:
     return res.num_failures, float(np.mean(res.log_steps[-_WINDOW:]))
 
 
-@checker("Exercise 7.6", "failures_and_level")
+@checker("Exercise 8.6", "failures_and_level")
 def check_tolerance_run(student_fn: Callable[..., Any]) -> int:
     """``failures_and_level(seed, tolerance)``: run the CS229 learner with
     ``tolerance`` and return ``(failures until it stopped, mean log(steps to
@@ -750,7 +750,7 @@ def _plateau_hint(got: Any, want: int | None) -> str:
     return "compare m_k with m_{k-30} for k = 60, 61, ... and stop at the first"
 
 
-@checker("Exercise 7.10", "stop_at")
+@checker("Exercise 8.10", "stop_at")
 def check_plateau_stop(student_fn: Callable[..., Any]) -> int:
     """``stop_at(steps_to_failure)``: the 1-based trial at which the rule "the
     30-trial mean of log steps has risen by at most 0.1 over the last 30 trials"

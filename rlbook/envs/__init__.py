@@ -7,7 +7,7 @@ Importing :mod:`rlbook.envs` registers them with Gymnasium:
   Sutton & Barto's Examples 3.5 and 4.1;
 * ``"rlbook/WalkingRobot-v0"`` -- :class:`WalkingRobotEnv` (chapters 1-2);
 * ``"rlbook/CS229CartPole-v0"`` -- :class:`rlbook.envs.cartpole.CS229CartPoleEnv`
-  (chapter 7).
+  (chapter 8).
 
 :class:`TwoStepMDP` (chapter 6) is not a Gymnasium environment: it samples whole
 episodes in arrays and knows its exact policy gradient.

@@ -9,7 +9,7 @@ Usage (from the repository root)::
 Each experiment is a module of this package that defines ``EXPERIMENT``, an
 :class:`Experiment`: a function that runs one seed (of one variant) and returns its
 rows, the default seeds and the files it writes. The runner here is shared by all of
-them (chapters 4-8), so it is written once:
+them (chapters 4-9), so it is written once:
 
 * the jobs (variant × seed) run in parallel processes; Ctrl-C stops the workers at
   once (:func:`rlbook._parallel.parallel_map`);
@@ -75,7 +75,7 @@ MAX_SEEDS = 1000
 _RUN_OPTIONS = ("workers", "out_dir", "force")
 
 #: columns of a learner experiment's summary file (``dqn_summary.csv``,
-#: ``pg_summary.csv``): one row per variant and seed, read by chapter 8
+#: ``pg_summary.csv``): one row per variant and seed, read by chapter 9
 SUMMARY_COLUMNS = (
     "variant",
     "seed",

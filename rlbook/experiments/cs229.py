@@ -1,4 +1,4 @@
-"""The CS229 learner over many seeds (chapter 7): ``data/cs229_seeds.csv``.
+"""The CS229 learner over many seeds (chapter 8): ``data/cs229_seeds.csv``.
 
 ``python -m rlbook.experiments cs229 --seeds 0-31`` runs
 :func:`rlbook.model_based.run_cs229` once per seed and writes one row per seed, and
@@ -109,7 +109,7 @@ def _summary(frames: dict[str, pd.DataFrame]) -> str:
 
 EXPERIMENT = Experiment(
     name="cs229",
-    help="CS229 inverted pendulum over many seeds (chapter 7)",
+    help="CS229 inverted pendulum over many seeds (chapter 8)",
     run=run,
     outputs={"seeds": "cs229_seeds.csv", "steps": "cs229_steps.csv"},
     default_seeds="0-31",

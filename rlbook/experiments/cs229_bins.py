@@ -1,4 +1,4 @@
-"""Sensitivity of the CS229 learner to its boxes (chapter 7): ``data/cs229_bins.csv``.
+"""Sensitivity of the CS229 learner to its boxes (chapter 8): ``data/cs229_bins.csv``.
 
 ``python -m rlbook.experiments cs229-bins --seeds 0-31`` runs
 :func:`rlbook.model_based.run_cs229` once per seed with each of two sets of cart
@@ -37,7 +37,7 @@ def _summary(frames: dict[str, pd.DataFrame]) -> str:
 
 EXPERIMENT = Experiment(
     name="cs229-bins",
-    help="CS229 learner with CS229's and pole.c's cart-position edges (chapter 7)",
+    help="CS229 learner with CS229's and pole.c's cart-position edges (chapter 8)",
     run=run,
     outputs={"bins": "cs229_bins.csv"},
     default_seeds="0-31",

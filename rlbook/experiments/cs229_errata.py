@@ -1,5 +1,5 @@
-"""The source text's and a common shortcut's variants of the CS229 learner (chapter 7,
-section 7.7): ``data/cs229_errata.csv``.
+"""The source text's and a common shortcut's variants of the CS229 learner (chapter 8,
+section 8.7): ``data/cs229_errata.csv``.
 
 ``python -m rlbook.experiments cs229-errata --seeds 0-7`` runs
 :func:`rlbook.model_based.cs229_main_loop` with one function replaced per variant:
@@ -79,7 +79,7 @@ def run(seed: int, variant: str) -> dict[str, pd.DataFrame]:
 
 EXPERIMENT = Experiment(
     name="cs229-errata",
-    help="the CS229 learner with the source text's variants (chapter 7)",
+    help="the CS229 learner with the source text's variants (chapter 8)",
     run=run,
     outputs={"errata": "cs229_errata.csv"},
     default_seeds="0-7",

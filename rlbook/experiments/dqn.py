@@ -1,4 +1,4 @@
-"""DQN on CartPole-v1 over seeds, with ablations (chapter 5; read by chapter 8).
+"""DQN on CartPole-v1 over seeds, with ablations (chapter 5; read by chapter 9).
 
 ``python -m rlbook.experiments dqn --workers 1`` trains every variant on seeds 0-9
 (the defaults were tuned on seeds 0-4; 5-9 are held out) with a budget of 50 000

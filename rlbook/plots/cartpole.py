@@ -1,4 +1,4 @@
-"""Cart-pole drawing, the 163 CS229 boxes and trajectory animations (chapter 7)."""
+"""Cart-pole drawing, the 163 CS229 boxes and trajectory animations (chapter 8)."""
 
 from __future__ import annotations
 

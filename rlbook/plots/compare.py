@@ -1,4 +1,4 @@
-"""Comparing the course's learners side by side (chapter 8).
+"""Comparing the course's learners side by side (chapter 9).
 
 Learners from different chapters log one row per episode with the same columns
 (``seed, episode, step, return, ...``; ``step`` is the cumulative number of

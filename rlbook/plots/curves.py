@@ -1,4 +1,4 @@
-"""Learning curves and convergence plots (chapters 3, 4 and 7)."""
+"""Learning curves and convergence plots (chapters 3, 4 and 8)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""A slider explorer whose figure lives inside the widget (chapters 1, 3, 4, 7).
+"""A slider explorer whose figure lives inside the widget (chapters 1, 3, 4, 8).
 
 Why not ``ipywidgets.interact`` with ``plt.show()``? Its output goes through an
 ``Output`` widget, which a notebook validator without a browser sees as stray

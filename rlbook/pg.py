@@ -64,6 +64,7 @@ from rlbook.rollout import TrainingRun, make_history, run_episode
 
 __all__ = [
     "ActorCriticConfig",
+    "GaussianPolicy",
     "LinearSoftmaxPolicy",
     "PolicyGradientAgent",
     "ReinforceConfig",
@@ -1109,3 +1110,186 @@ def train_actor_critic(
 #: seeds of the final greedy evaluation of a trained agent (chapter 6, the benchmark
 #: and ``python -m rlbook.experiments pg``): unseen in training and in its checks
 EVAL_SEED = 1_000_000_000
+
+
+# ------------------------------------------------------------------ Gaussian policies
+_LOG_2PI = math.log(2.0 * math.pi)
+
+
+def _as_box_actions(actions: Any, n: int, m: int) -> np.ndarray:
+    """``actions`` as a finite (n, m) float array (one row per state)."""
+    a = np.asarray(actions, dtype=float)
+    if a.ndim < 2:
+        a = a.reshape(n, m) if a.size == n * m else a
+    if a.shape != (n, m):
+        raise ValueError(
+            f"actions must have shape ({n}, {m}) (one action of {m} number(s) per "
+            f"row of x), got {np.shape(actions)}"
+        )
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"actions must be finite, got {actions!r}")
+    return a
+
+
+class GaussianPolicy:
+    """A Gaussian policy for continuous (Box) actions (chapter 7).
+
+    .. math:: \\pi_\\theta(a \\mid x) = \\prod_{j=1}^m \\frac{1}{\\sqrt{2\\pi}
+              \\sigma_j} \\exp\\Big(-\\frac{(a_j - \\mu_j(x))^2}{2\\sigma_j^2}\\Big),
+              \\qquad \\sigma_j = e^{s_j},
+
+    with the mean ``mu(x)`` linear (``x @ W + b``, ``hidden=()``) or an
+    :class:`rlbook.nn.MLP` (tanh) of ``x``, and a learned log standard deviation
+    ``s`` that does not depend on the state. Its score has a closed form,
+
+    .. math:: \\frac{\\partial \\log \\pi}{\\partial \\mu_j} =
+              \\frac{a_j - \\mu_j}{\\sigma_j^2}, \\qquad
+              \\frac{\\partial \\log \\pi}{\\partial s_j} =
+              \\frac{(a_j - \\mu_j)^2}{\\sigma_j^2} - 1,
+
+    carried to the mean's parameters by the mean's backward pass. Sampled actions
+    are *not* clipped here (their log-probability is the Gaussian's); the env
+    step clips them to the bounds, and :meth:`greedy_action` is the mean clipped.
+
+    Parameters
+    ----------
+    n_features : int
+    action_low, action_high : array_like, shape (m,)
+        The action bounds (``env.action_space.low / .high``; may be infinite).
+    hidden : tuple of int
+        ``()``: a linear mean; else the MLP's hidden widths.
+    rng : numpy.random.Generator, optional
+        Draws the initial MLP weights (required when ``hidden`` is not empty).
+    init_log_std : float
+        Initial ``s`` (every component).
+    out_init_scale : float
+        Shrinks the MLP's output layer so the first mean is close to 0.
+
+    Attributes
+    ----------
+    params : dict
+        Linear: ``{"W": (n_features, m), "b": (m,), "log_std": (m,)}``; MLP: the
+        network's ``W1, b1, ...`` and ``log_std``.
+
+    Examples
+    --------
+    >>> pi = GaussianPolicy(2, [-1.0], [1.0])
+    >>> float(pi.log_prob([0.5, 0.5], [0.0]))     # mean 0, sigma 1
+    -0.9189385332046727
+    >>> g = pi.grad_log_prob([1.0, 2.0], [0.5])    # x (a - mu) / sigma^2
+    >>> g["W"].tolist(), g["log_std"].tolist()
+    ([[0.5], [1.0]], [-0.75])
+    >>> pi.greedy_action([3.0, 0.0]).tolist()
+    [0.0]
+    """
+
+    def __init__(
+        self,
+        n_features: int,
+        action_low: Any,
+        action_high: Any,
+        *,
+        hidden: tuple[int, ...] = (),
+        rng: np.random.Generator | None = None,
+        init_log_std: float = 0.0,
+        out_init_scale: float = 0.01,
+    ) -> None:
+        self.n_features = check_int(n_features, "n_features", low=1)
+        low = np.asarray(action_low, dtype=float).reshape(-1)
+        high = np.asarray(action_high, dtype=float).reshape(-1)
+        if low.shape != high.shape or low.size == 0 or np.any(~(low < high)):
+            raise ValueError(
+                f"action_low and action_high must be bounds of the same shape with "
+                f"low < high, got {action_low!r} and {action_high!r}"
+            )
+        self.low, self.high, self.n_actions = low, high, int(low.size)
+        hidden = check_widths(hidden, "hidden", allow_empty=True)
+        s = check_number(init_log_std, "init_log_std")
+        m = self.n_actions
+        if hidden:
+            sizes = [self.n_features, *hidden, m]
+            self.net = MLP(
+                sizes,
+                rng=check_rng(rng),
+                activation="tanh",
+                out_init_scale=out_init_scale,
+            )
+            self.params = dict(self.net.params)
+        else:
+            self.net = None
+            self.params = {"W": np.zeros((self.n_features, m)), "b": np.zeros(m)}
+        self.params["log_std"] = np.full(m, s)
+
+    @property
+    def std(self) -> np.ndarray:
+        """``sigma = exp(log_std)``, shape (m,)."""
+        return np.exp(self.params["log_std"])
+
+    def _forward(self, X: np.ndarray) -> tuple[np.ndarray, Any]:
+        if self.net is not None:
+            return self.net.forward(X)
+        return X @ self.params["W"] + self.params["b"], X
+
+    def _backward(self, dmu: np.ndarray, cache: Any) -> dict[str, np.ndarray]:
+        """The mean's parameters' gradients from ``dmu = dL/dmu`` (batch, m)."""
+        if self.net is not None:
+            return dict(self.net.backward(dmu, cache)[1])
+        return {"W": cache.T @ dmu, "b": dmu.sum(axis=0)}
+
+    def mean(self, x: Any) -> np.ndarray:
+        """``mu(x)``: shape (m,) for one state, (batch, m) for a batch."""
+        X, single = _as_batch(x, self.n_features)
+        if self.net is not None:
+            mu = self.net.predict(X)
+        else:
+            mu = X @ self.params["W"] + self.params["b"]
+        return mu[0] if single else mu
+
+    def log_prob(self, x: Any, actions: Any) -> np.ndarray | float:
+        """``log pi(a | x)`` (a float for one state, an array for a batch)."""
+        X, single = _as_batch(x, self.n_features)
+        a = _as_box_actions(actions, X.shape[0], self.n_actions)
+        s = self.params["log_std"]
+        z = (a - self.mean(X)) / np.exp(s)
+        lp = -0.5 * (z**2).sum(axis=1) - s.sum() - 0.5 * self.n_actions * _LOG_2PI
+        return float(lp[0]) if single else lp
+
+    def grad_log_prob(
+        self, x: Any, actions: Any, weights: Any = None
+    ) -> dict[str, np.ndarray]:
+        """Gradient of :math:`\\sum_n w_n \\log \\pi(a_n \\mid x_n)` (``w = 1`` by
+        default), keyed like :attr:`params`: ``dmu = w (a - mu) / sigma^2``
+        through the mean's backward pass, and ``d log_std = sum_n w_n ((a - mu)^2
+        / sigma^2 - 1)``."""
+        X, _ = _as_batch(x, self.n_features)
+        n = X.shape[0]
+        a = _as_box_actions(actions, n, self.n_actions)
+        w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
+        if w.shape != (n,) or not np.all(np.isfinite(w)):
+            raise ValueError(
+                f"weights must be {n} finite number(s), one per row of x, got "
+                f"shape {np.shape(weights)}"
+            )
+        mu, cache = self._forward(X)
+        var = np.exp(2.0 * self.params["log_std"])
+        diff = a - mu
+        grads = self._backward(w[:, None] * diff / var, cache)
+        grads["log_std"] = (w[:, None] * (diff**2 / var - 1.0)).sum(axis=0)
+        return grads
+
+    def entropy(self) -> float:
+        """:math:`\\sum_j (s_j + \\tfrac12 \\log(2\\pi e))`, the same in every state
+        (its gradient in ``log_std`` is 1 per component)."""
+        return float(
+            self.params["log_std"].sum() + 0.5 * self.n_actions * (_LOG_2PI + 1)
+        )
+
+    def sample(self, x: Any, rng: np.random.Generator) -> np.ndarray:
+        """``a = mu(x) + sigma * eps``, ``eps ~ N(0, I)``: shape of :meth:`mean`,
+        not clipped."""
+        mu = self.mean(x)
+        return mu + self.std * check_rng(rng).standard_normal(mu.shape)
+
+    def greedy_action(self, x: Any) -> np.ndarray:
+        """The mean clipped to the action bounds (draws nothing)."""
+        return np.clip(self.mean(x), self.low, self.high)

@@ -123,6 +123,8 @@ class PPOConfig:
         Stop an update's epochs once the approximate KL exceeds it.
     init_log_std : float
         Initial log σ of a Gaussian policy.
+    learn_std : bool
+        Learn log σ (False: keep the initial σ, a fixed exploration noise).
     early_stop_return : float or None
         Stop once every one of ``early_stop_episodes`` greedy check episodes
         (seeds :func:`rlbook.evaluation.check_seeds`) returns at least this; a
@@ -151,6 +153,7 @@ class PPOConfig:
     max_grad_norm: float | None = 0.5
     target_kl: float | None = None
     init_log_std: float = 0.0
+    learn_std: bool = True
     early_stop_return: float | None = 475.0
     early_stop_episodes: int = 10
     early_stop_every: int = 2_048
@@ -180,6 +183,7 @@ class PPOConfig:
             self.normalize, "normalize", ("batch", "minibatch", "episode", "none")
         )
         check_number(self.init_log_std, "init_log_std")
+        check_bool(self.learn_std, "learn_std")
         if self.early_stop_return is not None:
             check_number(self.early_stop_return, "early_stop_return")
 
@@ -555,7 +559,10 @@ def _minibatch_step(agent, opts, batch, idx, cfg) -> tuple[float, float, float, 
     if cfg.normalize == "minibatch":
         adv = _standardize(adv)
     _, d_ratio = clipped_surrogate(ratio, adv, cfg.clip)
-    _descend(opts[0], grad(d_ratio * ratio, cfg.ent_coef), cfg.max_grad_norm, -1.0)
+    g = grad(d_ratio * ratio, cfg.ent_coef)
+    if agent.continuous and not cfg.learn_std:
+        g["log_std"] = np.zeros_like(g["log_std"])
+    _descend(opts[0], g, cfg.max_grad_norm, -1.0)
     pred, cache = agent.critic.forward(X)
     err = pred[:, 0] - batch["ret"][idx]
     _, grads = agent.critic.backward((err / err.size)[:, None], cache)

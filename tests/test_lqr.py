@@ -71,7 +71,7 @@ def test_policy_value_matches_monte_carlo():
 
 
 def test_dynamics_and_reward_follow_the_equations():
-    env = LinearQuadraticEnv(noise_std=0.0)
+    env = LinearQuadraticEnv(noise_std=0.0, action_bound=10.0)
     x, _ = env.reset(seed=3)
     u = np.array([0.7])
     x2, r, term, trunc, info = env.step(u)
@@ -92,7 +92,7 @@ def test_truncates_at_the_time_limit_and_never_terminates():
 
 
 def test_documented_spaces_match():
-    env = LinearQuadraticEnv()
+    env = LinearQuadraticEnv(action_bound=3.0)
     doc = LinearQuadraticEnv.__doc__
     assert "Box(-action_bound, action_bound, (m,), float64)" in doc
     assert "Box(-inf, inf, (n,), float64)" in doc

@@ -1,11 +1,18 @@
 """PPO (rlbook.ppo) and the Gaussian policy it acts with (rlbook.pg)."""
 
+import copy
+
+import gymnasium as gym
 import numpy as np
 import pytest
 from scipy import stats
 
-from rlbook.nn import gradient_check
-from rlbook.pg import GaussianPolicy
+from rlbook import ppo
+from rlbook.envs import LinearQuadraticEnv
+from rlbook.nn import Adam, gradient_check
+from rlbook.pg import GaussianPolicy, MLPSoftmaxPolicy, gae
+from rlbook.ppo import PPOConfig, clipped_surrogate, gae_batch, train_ppo
+from rlbook.rollout import HISTORY_COLUMNS
 
 
 # ------------------------------------------------------------------ Gaussian policy
@@ -85,3 +92,275 @@ def test_gaussian_bad_input_is_named():
         GaussianPolicy(2, [1.0], [1.0])
     with pytest.raises(ValueError, match="rng"):
         GaussianPolicy(2, [-1.0], [1.0], hidden=(4,))
+
+
+# ------------------------------------------------------------------ PPO
+
+
+def test_clipped_surrogate_by_cases():
+    eps = 0.2
+    r = np.array([1.5, 1.5, 0.5, 0.5, 1.1, 0.9])
+    A = np.array([2.0, -2.0, 2.0, -2.0, 1.0, -1.0])
+    L, d = clipped_surrogate(r, A, eps)
+    # A > 0: min(r A, 1.2 A); A < 0: min(r A, 0.8 A) -- pessimistic both ways
+    per = [1.2 * 2, 1.5 * -2, 0.5 * 2, 0.8 * -2, 1.1, -0.9]
+    assert L == pytest.approx(np.mean(per))
+    np.testing.assert_allclose(d, np.array([0, -2, 2, 0, 1, -1]) / 6)
+    L0, d0 = clipped_surrogate(r, A, None)
+    assert L0 == pytest.approx(np.mean(r * A)) and np.allclose(d0, A / 6)
+
+
+def test_clipped_surrogate_derivative_by_finite_differences():
+    rng = np.random.default_rng(0)
+    r = rng.uniform(0.3, 1.7, 200)
+    r = r[np.abs(np.abs(r - 1) - 0.2) > 1e-3]  # away from the kinks
+    A = rng.normal(size=r.size)
+    _, d = clipped_surrogate(r, A, 0.2)
+    h = 1e-6
+    for i in range(0, r.size, 7):
+        up, dn = r.copy(), r.copy()
+        up[i] += h
+        dn[i] -= h
+        num = (clipped_surrogate(up, A, 0.2)[0] - clipped_surrogate(dn, A, 0.2)[0]) / (
+            2 * h
+        )
+        assert d[i] == pytest.approx(num, abs=1e-8)
+
+
+def _softmax_and_gaussian():
+    rng = np.random.default_rng(5)
+    soft = MLPSoftmaxPolicy(3, 3, hidden=(6,), rng=rng, out_init_scale=1.0)
+    gauss = _policies()["mlp"]
+    X = rng.normal(size=(40, 3))
+    return [
+        (soft, X, rng.integers(3, size=40)),
+        (gauss, X, rng.normal(size=(40, 2))),
+    ]
+
+
+@pytest.mark.parametrize("which", [0, 1])
+def test_clipped_surrogate_gradient_in_the_parameters(which):
+    """The weights d_ratio * ratio on grad log pi give the gradient of the clipped
+    surrogate in theta (finite differences), with ratios on both sides of the
+    clip range."""
+    policy, X, A = _softmax_and_gaussian()[which]
+    old = policy.log_prob(X, A) + np.random.default_rng(1).normal(0, 0.3, len(X))
+    adv = np.random.default_rng(2).normal(size=len(X))
+
+    def f():
+        ratio = np.exp(policy.log_prob(X, A) - old)
+        return clipped_surrogate(ratio, adv, 0.2)[0]
+
+    logp, _, grad = ppo._policy_terms(policy, X, A)
+    ratio = np.exp(logp - old)
+    assert np.min(np.abs(np.abs(ratio - 1) - 0.2)) > 1e-4  # no kink within reach
+    assert 0 < np.mean(np.abs(ratio - 1) > 0.2) < 1  # some clipped, some not
+    _, d = clipped_surrogate(ratio, adv, 0.2)
+    assert gradient_check(f, policy.params, grad(d * ratio, 0.0)) < 1e-5
+
+
+def test_softmax_entropy_gradient_by_finite_differences():
+    policy, X, A = _softmax_and_gaussian()[0]
+
+    def f():
+        return ppo._policy_terms(policy, X, A)[1]
+
+    grads = ppo._policy_terms(policy, X, A)[2](np.zeros(len(X)), 1.0)
+    assert gradient_check(f, policy.params, grads) < 1e-6
+
+
+def test_gae_batch_equals_pg_gae_column_by_column():
+    rng = np.random.default_rng(0)
+    T, N = 30, 4
+    r, v, nv = rng.normal(size=(3, T, N))
+    term = rng.random((T, N)) < 0.1
+    trunc = (rng.random((T, N)) < 0.1) & ~term
+    A = gae_batch(r, v, nv, term, trunc, 0.97, 0.9)
+    for j in range(N):
+        want = gae(
+            r[:, j], v[:, j], nv[:, j], term[:, j], 0.97, 0.9, truncated=trunc[:, j]
+        )
+        np.testing.assert_allclose(A[:, j], want, rtol=1e-12)
+
+
+def _batch_and_agent(**kw):
+    cfg = PPOConfig(n_envs=2, n_steps=64, early_stop_return=None, **kw)
+    env = gym.make("CartPole-v1")
+    rng = np.random.default_rng(0)
+    agent = ppo._make_agent(env, cfg, rng)
+    venv = ppo._VecEnvs(ppo._make_envs(env, cfg.n_envs), 0, [])
+    return cfg, agent, ppo._rollout(agent, venv, cfg, 0)
+
+
+def test_ratio_is_one_at_the_first_minibatch(monkeypatch):
+    cfg, agent, batch = _batch_and_agent(epochs=2, minibatches=2)
+    seen = []
+    real = ppo.clipped_surrogate
+
+    def spy(ratio, adv, clip):
+        seen.append(np.array(ratio))
+        return real(ratio, adv, clip)
+
+    monkeypatch.setattr(ppo, "clipped_surrogate", spy)
+    opts = (Adam(agent.policy.params, lr=0.01), Adam(agent.critic.params, lr=0.01))
+    ppo._update(agent, opts, batch, cfg)
+    assert len(seen) == 4
+    np.testing.assert_allclose(seen[0], 1.0, atol=1e-12)
+    assert np.max(np.abs(seen[-1] - 1)) > 1e-3  # later minibatches have moved
+
+
+def test_no_clip_is_unconstrained_multi_epoch_policy_gradient():
+    """clip=None: each minibatch step is an Adam ascent step along
+    mean_n ratio_n A_n grad log pi(a_n|s_n), written here with the policy's own
+    grad_log_prob; and a clip range too wide to bite gives the same run."""
+    kw = dict(clip=None, epochs=3, minibatches=2, max_grad_norm=None, ent_coef=0.0)
+    cfg, agent, batch = _batch_and_agent(**kw)
+    ref_policy, ref_rng = copy.deepcopy(agent.policy), copy.deepcopy(agent.rng)
+    wide = copy.deepcopy(agent)
+    for a in (agent, wide):
+        opts = (Adam(a.policy.params, lr=0.01), Adam(a.critic.params, lr=0.01))
+        ppo._update(
+            a,
+            opts,
+            batch,
+            cfg if a is agent else PPOConfig(**{**cfg.__dict__, "clip": 1e9}),
+        )
+    opt = Adam(ref_policy.params, lr=0.01)
+    n = len(batch["adv"])
+    for _ in range(3):
+        perm = ref_rng.permutation(n)
+        for idx in (perm[: n // 2], perm[n // 2 :]):
+            X, A = batch["X"][idx], batch["A"][idx]
+            ratio = np.exp(ref_policy.log_prob(X, A) - batch["old_logp"][idx])
+            g = ref_policy.grad_log_prob(X, A, ratio * batch["adv"][idx] / len(idx))
+            opt.step({k: -v for k, v in g.items()})
+    for k in agent.policy.params:
+        np.testing.assert_allclose(agent.policy.params[k], ref_policy.params[k])
+        np.testing.assert_allclose(wide.policy.params[k], ref_policy.params[k])
+
+
+def test_batch_normalisation_is_over_the_whole_batch():
+    _, _, batch = _batch_and_agent()
+    assert abs(batch["adv"].mean()) < 1e-12 and batch["adv"].std() == pytest.approx(1)
+    _, _, raw = _batch_and_agent(normalize="none")
+    np.testing.assert_allclose(raw["ret"], batch["ret"])
+    assert raw["adv"].std() > 1.5  # CartPole's raw advantages are not unit scale
+
+
+def test_truncated_steps_bootstrap_from_the_real_final_observation():
+    env = gym.make("CartPole-v1", max_episode_steps=5)
+    finished = []
+    venv = ppo._VecEnvs([env], 0, finished)
+    twin = gym.make("CartPole-v1", max_episode_steps=5)
+    twin.reset(seed=0)
+    for t in range(5):
+        reached, r, term, trunc = venv.step(np.array([t % 2]), 0)
+        want = twin.step(t % 2)[0]
+    np.testing.assert_allclose(reached[0], want)  # not the reset observation
+    assert trunc[0] and not term[0] and finished == [(5.0, 5, False, True, 0)]
+    assert not np.allclose(venv.obs[0], want)
+
+
+def test_train_ppo_takes_gradient_steps_and_counts_steps():
+    env = gym.make("CartPole-v1")
+    run = train_ppo(env, seed=3, total_steps=2048, n_envs=2, n_steps=256)
+    h = run.history
+    assert tuple(h.columns) == HISTORY_COLUMNS + ppo.EXTRA_COLUMNS
+    assert h.attrs["env_steps"] == 2048 and len(run.agent.updates) == 4
+    assert h.attrs["total_env_steps"] == 2048 + h.attrs["eval_steps"]
+    init = ppo._make_agent(env, PPOConfig(), np.random.default_rng(3))
+    moved = [
+        np.abs(run.agent.policy.params[k] - init.policy.params[k]).max()
+        for k in init.policy.params
+    ]
+    assert min(moved) > 1e-4  # every layer took steps
+    assert (run.agent.updates["epochs"] == 4).all()
+    assert h["length"].sum() <= 2048 and h["update"].is_monotonic_increasing
+    again = train_ppo(
+        gym.make("CartPole-v1"), seed=3, total_steps=2048, n_envs=2, n_steps=256
+    )
+    assert again.history["return"].tolist() == h["return"].tolist()
+
+
+def test_train_ppo_learns_cartpole_and_stops_early():
+    run = train_ppo(gym.make("CartPole-v1"), seed=0, total_steps=40_000)
+    h = run.history
+    assert h.attrs["stopped_early"] and h.attrs["env_steps"] < 40_000
+    assert h["check_return"].notna().sum() == h.attrs["early_stop_checks"]
+    assert h.attrs["eval_steps"] >= 10 * 475
+
+
+def test_train_ppo_accepts_a_sync_vector_env_and_box_actions():
+    venv = gym.vector.SyncVectorEnv([LinearQuadraticEnv for _ in range(3)])
+    run = train_ppo(
+        venv,
+        seed=0,
+        policy="linear",
+        total_steps=600,
+        n_steps=50,
+        early_stop_return=None,
+        gamma=0.9,
+    )
+    assert run.history.attrs["env_steps"] == 600 and len(run.history) == 12
+    assert run.agent.continuous and run.agent.policy.params["W"].shape == (2, 1)
+    a = run.agent.greedy_action(np.zeros(2))
+    assert a.shape == (1,) and a.dtype == np.float64
+
+
+def test_kl_early_stop_cuts_the_epochs():
+    run = train_ppo(
+        gym.make("CartPole-v1"),
+        seed=0,
+        total_steps=2048,
+        epochs=10,
+        target_kl=1e-6,
+        early_stop_return=None,
+    )
+    assert (run.agent.updates["epochs"] < 10).all()
+    full = train_ppo(
+        gym.make("CartPole-v1"),
+        seed=0,
+        total_steps=2048,
+        epochs=10,
+        early_stop_return=None,
+    )
+    assert (full.agent.updates["epochs"] == 10).all()
+    assert (full.agent.updates["approx_kl"] >= 0).all()
+
+
+@pytest.mark.parametrize(
+    ("make", "kw", "match"),
+    [
+        (
+            lambda: gym.make("CartPole-v1"),
+            {"action_dist": "gaussian"},
+            "action_dist='gaussian' needs a Box action space",
+        ),
+        (
+            LinearQuadraticEnv,
+            {"action_dist": "softmax"},
+            "action_dist='softmax' needs a Discrete action space",
+        ),
+        (lambda: gym.make("FrozenLake-v1"), {}, "observation_space must be a 1-D Box"),
+        (lambda: "CartPole-v1", {}, "must be a gymnasium.Env or SyncVectorEnv"),
+        (lambda: gym.make("CartPole-v1"), {"clip": -0.1}, "clip"),
+        (lambda: gym.make("CartPole-v1"), {"normalize": "episodes"}, "normalize"),
+        (lambda: gym.make("CartPole-v1"), {"minibatches": 1000}, "minibatches"),
+        (lambda: gym.make("CartPole-v1"), {"epoch": 3}, "unknown PPOConfig field"),
+    ],
+)
+def test_bad_input_is_named(make, kw, match):
+    with pytest.raises(ValueError, match=match):
+        train_ppo(make(), seed=0, total_steps=512, **kw)
+
+
+def test_nan_actions_are_named():
+    cfg = PPOConfig(policy="linear")
+    agent = ppo._make_agent(LinearQuadraticEnv(), cfg, np.random.default_rng(0))
+    agent.policy.params["W"][:] = np.nan
+    with pytest.raises(ValueError, match="non-finite action"):
+        agent.act(np.ones((2, 2)))
+    soft = ppo._make_agent(gym.make("CartPole-v1"), cfg, np.random.default_rng(0))
+    soft.policy.params["W"][:] = np.nan
+    with pytest.raises(ValueError, match="non-finite action"):
+        soft.act(np.ones((2, 4)))

@@ -94,7 +94,9 @@ class LinearQuadraticEnv(gym.Env):
     ``A`` (n, n), ``B`` (n, m), ``Q`` (n, n, symmetric positive semi-definite),
     ``R`` (m, m, symmetric positive definite; default 0.5 I), ``gamma`` in (0, 1)
     (default 0.9), ``noise_std`` >= 0 (default 0.01), ``init_range`` > 0 (default
-    1), ``action_bound`` > 0 (default 10), ``max_episode_steps`` (default 50).
+    1), ``action_bound`` > 0 (default inf: no clipping, so a Gaussian policy's
+    mean gain has the same optimum K as the noise-free policy),
+    ``max_episode_steps`` (default 50).
 
     Examples
     --------
@@ -118,7 +120,7 @@ class LinearQuadraticEnv(gym.Env):
         gamma: float = 0.9,
         noise_std: float = 0.01,
         init_range: float = 1.0,
-        action_bound: float = 10.0,
+        action_bound: float = np.inf,
         max_episode_steps: int = 50,
     ) -> None:
         self.A = _matrix(A, "A", (None, None))
@@ -137,7 +139,9 @@ class LinearQuadraticEnv(gym.Env):
             raise ValueError(f"gamma must be below 1 (a discounted task), got {gamma}")
         self.noise_std = check_number(noise_std, "noise_std", low=0.0)
         self.init_range = check_number(init_range, "init_range", low=0.0, open_low=True)
-        bound = check_number(action_bound, "action_bound", low=0.0, open_low=True)
+        bound = check_number(
+            action_bound, "action_bound", low=0.0, open_low=True, finite=False
+        )
         self.action_bound = bound
         self.max_episode_steps = check_int(
             max_episode_steps, "max_episode_steps", low=1

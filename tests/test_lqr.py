@@ -157,4 +157,4 @@ def test_bad_actions_and_gains_are_named():
     with pytest.raises(ValueError, match="K must be a 2-D array of shape"):
         env.gain_matrix([[1.0]])
     with pytest.raises(ValueError, match="does not stabilise"):
-        env.gain_matrix([[0.0, 0.0]])
+        env.gain_matrix([[0.0, -5.0]])

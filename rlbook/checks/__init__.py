@@ -6,4 +6,5 @@ from rlbook.checks.basics import *  # noqa: F403
 from rlbook.checks.cs229 import *  # noqa: F403
 from rlbook.checks.dqn import *  # noqa: F403
 from rlbook.checks.pg import *  # noqa: F403
+from rlbook.checks.ppo import *  # noqa: F403
 from rlbook.checks.tabular import *  # noqa: F403

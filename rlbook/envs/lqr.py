@@ -33,9 +33,9 @@ from rlbook._validate import check_int, check_number, check_unit
 
 __all__ = ["LinearQuadraticEnv"]
 
-#: the default system: two coupled states, the first unstable on its own (1.1), the
-#: control acting on the second
-_DEFAULT_A = ((1.1, 0.3), (0.0, 0.9))
+#: the default system: two coupled states, the first marginally stable on its own
+#: (eigenvalue 1: it drifts and never returns), the control acting on the second
+_DEFAULT_A = ((1.0, 0.3), (0.0, 0.9))
 _DEFAULT_B = ((0.0,), (1.0,))
 
 
@@ -66,8 +66,9 @@ class LinearQuadraticEnv(gym.Env):
     ## Description
     The state ``x`` follows ``x' = A x + B u + w`` with Gaussian noise ``w`` of
     standard deviation ``noise_std`` per component. The default system has two
-    states, the first unstable on its own and driven only through the second,
-    which the control pushes: ``A = [[1.1, 0.3], [0, 0.9]]``, ``B = [[0], [1]]``,
+    states, the first marginally stable on its own (it drifts and never comes
+    back) and driven only through the second, which the control pushes:
+    ``A = [[1, 0.3], [0, 0.9]]``, ``B = [[0], [1]]``,
     ``Q = I``, ``R = [[0.5]]``, ``gamma = 0.9``. :meth:`optimal_gain` returns the
     gain ``K`` of the best policy ``u = -K x``; :meth:`gain_matrix` the value of
     any gain.
@@ -102,7 +103,7 @@ class LinearQuadraticEnv(gym.Env):
     --------
     >>> env = LinearQuadraticEnv()
     >>> env.optimal_gain().round(3).tolist()
-    [[0.841, 0.929]]
+    [[0.527, 0.841]]
     >>> x, _ = env.reset(seed=0)
     >>> x.shape, env.action_space.shape
     ((2,), (1,))

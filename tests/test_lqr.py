@@ -111,7 +111,7 @@ def test_documented_spaces_match():
         "Arguments",
     ):
         assert f"## {section}" in doc
-    for arg, value in [("gamma", 0.9), ("max_episode_steps", 50)]:
+    for arg, value in [("gamma", 0.9), ("max_episode_steps", 200)]:
         assert getattr(env, arg) == value and f"default {value}" in doc.replace(
             "\n    ", " "
         )

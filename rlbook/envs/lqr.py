@@ -97,7 +97,7 @@ class LinearQuadraticEnv(gym.Env):
     (default 0.9), ``noise_std`` >= 0 (default 0.01), ``init_range`` > 0 (default
     1), ``action_bound`` > 0 (default inf: no clipping, so a Gaussian policy's
     mean gain has the same optimum K as the noise-free policy),
-    ``max_episode_steps`` (default 50).
+    ``max_episode_steps`` (default 200).
 
     Examples
     --------
@@ -122,7 +122,7 @@ class LinearQuadraticEnv(gym.Env):
         noise_std: float = 0.01,
         init_range: float = 1.0,
         action_bound: float = np.inf,
-        max_episode_steps: int = 50,
+        max_episode_steps: int = 200,
     ) -> None:
         self.A = _matrix(A, "A", (None, None))
         n = self.A.shape[0]

@@ -8,7 +8,8 @@ early-stop checks. The variants:
 
 * CartPole-v1, the ablations of :class:`rlbook.ppo.PPOConfig` (the defaults, then
   one field changed each): ``default``; ``no_clip`` (``clip=None``, unconstrained
-  multi-epoch policy gradient); ``epochs_1`` / ``epochs_10`` (the default has
+  multi-epoch policy gradient), ``no_clip_epochs_10`` (the same with 10
+  epochs per batch); ``epochs_1`` / ``epochs_10`` (the default has
   4); ``entropy`` (``ent_coef=0.01``: the default has the bonus off);
   ``episode_norm`` (advantages standardised per episode segment instead of over
   the whole batch); ``lr_x10`` (the learning rate ×10). Each with the greedy
@@ -51,10 +52,10 @@ __all__ = [
 LQR_CONFIG = PPOConfig(
     policy="linear",
     critic_hidden=(64,),
-    n_envs=16,
-    n_steps=50,
+    n_envs=4,
+    n_steps=200,
     total_steps=200_000,
-    lr=1e-3,
+    lr=3e-3,
     gamma=0.9,
     lam=1.0,
     epochs=10,
@@ -81,6 +82,7 @@ PENDULUM_CONFIG = PPOConfig(
 VARIANTS: dict[str, tuple[str, PPOConfig]] = {
     "default": ("CartPole-v1", PPOConfig()),
     "no_clip": ("CartPole-v1", PPOConfig(clip=None)),
+    "no_clip_epochs_10": ("CartPole-v1", PPOConfig(clip=None, epochs=10)),
     "epochs_1": ("CartPole-v1", PPOConfig(epochs=1)),
     "epochs_10": ("CartPole-v1", PPOConfig(epochs=10)),
     "entropy": ("CartPole-v1", PPOConfig(ent_coef=0.01)),

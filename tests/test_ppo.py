@@ -364,3 +364,43 @@ def test_nan_actions_are_named():
     soft.policy.params["W"][:] = np.nan
     with pytest.raises(ValueError, match="non-finite action"):
         soft.act(np.ones((2, 4)))
+
+
+# ------------------------------------------------------------------ the experiment
+def test_experiment_rows(monkeypatch):
+    from rlbook.experiments import EXPERIMENTS
+    from rlbook.experiments import ppo as exp
+
+    assert EXPERIMENTS["ppo"] is exp.EXPERIMENT
+    monkeypatch.setitem(
+        exp.VARIANTS, "tiny", ("CartPole-v1", PPOConfig(total_steps=1024))
+    )
+    monkeypatch.setitem(
+        exp.VARIANTS,
+        "tiny_lqr",
+        ("lqr", PPOConfig(**{**exp.LQR_CONFIG.__dict__, "total_steps": 800})),
+    )
+    monkeypatch.setattr(exp, "EVAL_EPISODES", 3)
+    out = exp.run(seed=1, variant="tiny")
+    row = out["summary"].iloc[0]
+    assert list(out["summary"].columns) == [*exp.SUMMARY_COLUMNS, "k1", "k2"]
+    assert row["env_steps"] == 1024 and row["counted_steps"] >= 1024
+    assert len(out["curves"]) == row["episodes"] and len(out["updates"]) == 2
+    lqr = exp.run(seed=1, variant="tiny_lqr")["summary"].iloc[0]
+    K = LinearQuadraticEnv().optimal_gain()[0]
+    want = np.hypot(lqr["k1"] - K[0], lqr["k2"] - K[1]) / np.linalg.norm(K)
+    assert lqr["gain_error"] == pytest.approx(want, rel=1e-3)
+    with pytest.raises(ValueError, match="variant must be one of"):
+        exp.run_variant("nope", 0)
+
+
+def test_bootstrap_ci_covers_and_is_reproducible():
+    from rlbook.experiments.ppo import bootstrap_ci
+
+    x = np.random.default_rng(0).normal(10.0, 1.0, 50)
+    est, lo, hi = bootstrap_ci(x)
+    assert lo < 10.0 < hi and est == pytest.approx(x.mean())
+    assert bootstrap_ci(x) == (est, lo, hi)
+    assert bootstrap_ci(x, stat=np.median)[0] == pytest.approx(np.median(x))
+    with pytest.raises(ValueError, match="values must be"):
+        bootstrap_ci([])

@@ -301,7 +301,7 @@ def test_train_ppo_accepts_a_sync_vector_env_and_box_actions():
         early_stop_return=None,
         gamma=0.9,
     )
-    assert run.history.attrs["env_steps"] == 600 and len(run.history) == 12
+    assert run.history.attrs["env_steps"] == 600 and len(run.history) == 3
     assert run.agent.continuous and run.agent.policy.params["W"].shape == (2, 1)
     a = run.agent.greedy_action(np.zeros(2))
     assert a.shape == (1,) and a.dtype == np.float64

@@ -49,7 +49,9 @@ __all__ = [
 
 #: PPO on the LQR: a linear mean, a fixed exploration sigma = 0.5 (the optimal
 #: mean gain does not depend on it), Monte Carlo advantages (lam = 1: no bias from
-#: the critic), the env's discount, no early stop
+#: the critic), the env's discount, the KL early stop (an update on the large
+#: states of an uncontrolled episode can otherwise jump to a destabilising gain),
+#: no greedy early stop
 LQR_CONFIG = PPOConfig(
     policy="linear",
     critic_hidden=(64,),
@@ -63,6 +65,7 @@ LQR_CONFIG = PPOConfig(
     minibatches=4,
     init_log_std=float(np.log(0.5)),
     learn_std=False,
+    target_kl=0.02,
     early_stop_return=None,
 )
 

@@ -16,13 +16,8 @@ from rlbook.envs.gridworld import GridWorldEnv, example_3_5, example_4_1
 from rlbook.envs.lqr import LinearQuadraticEnv
 from rlbook.envs.robot import WalkingRobotEnv
 
-__all__ = [
-    "GridWorldEnv",
-    "LinearQuadraticEnv",
-    "WalkingRobotEnv",
-    "example_3_5",
-    "example_4_1",
-]
+__all__ = ["GridWorldEnv", "WalkingRobotEnv", "example_3_5", "example_4_1"]
+__all__ += ["LinearQuadraticEnv"]
 
 _REGISTERED = {
     "rlbook/GridWorld-v0": "rlbook.envs.gridworld:GridWorldEnv",

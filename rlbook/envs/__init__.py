@@ -16,11 +16,13 @@ episodes in arrays and knows its exact policy gradient.
 import gymnasium as gym
 
 from rlbook.envs.gridworld import GridWorldEnv, example_3_5, example_4_1
+from rlbook.envs.lqr import LinearQuadraticEnv
 from rlbook.envs.robot import WalkingRobotEnv
 from rlbook.envs.two_step import TwoStepMDP
 
 __all__ = [
     "GridWorldEnv",
+    "LinearQuadraticEnv",
     "TwoStepMDP",
     "WalkingRobotEnv",
     "example_3_5",

@@ -1010,11 +1010,6 @@ def train_actor_critic(
     return TrainingRun(agent, log.history(steps))
 
 
-#: seeds of the final greedy evaluation of a trained agent (chapter 6, the benchmark
-#: and ``python -m rlbook.experiments pg``): unseen in training and in its checks
-EVAL_SEED = 1_000_000_000
-
-
 # ------------------------------------------------------------------ Gaussian policies
 _LOG_2PI = math.log(2.0 * math.pi)
 

@@ -13,7 +13,11 @@ import sys
 from pathlib import Path
 
 import pytest
-import tomllib
+
+try:
+    import tomllib
+except ImportError:  # Python 3.10
+    from pip._vendor import tomli as tomllib
 from test_site_browser import CHROMIUM, browser, open_page  # noqa: F401 (fixture)
 
 from rlbook.course.exporters import RlbookInstructorExporter, RlbookStudentExporter

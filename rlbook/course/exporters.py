@@ -32,7 +32,6 @@ from traitlets import default
 
 from rlbook.course.book_widgets import static_widget_outputs
 from rlbook.course.hygiene import student_page
-from rlbook.course.site import _MATHJAX, _TEX_FONT_SELECTORS, _mathjax_tree
 
 __all__ = [
     "MATHJAX_DIR",
@@ -45,6 +44,33 @@ __all__ = [
 MATHJAX_DIR = "mathjax"
 _STATIC = Path(__file__).parent / "static"
 _TEMPLATE = "rlbook-page.html.j2"
+#: MathJax 2.7 (what nbconvert's templates configure), from jupyter-server-mathjax
+_MATHJAX = "mathjax/MathJax.js?config=TeX-AMS-MML_HTMLorMML-full,Safe"
+_TEX_FONT_SELECTORS = [
+    *(
+        f'[class="MJX-tex-{v}"]'
+        for v in ("oldstyle", "oldstyle-bold", "caligraphic", "caligraphic-bold")
+    ),
+    *(
+        f'[mathvariant="{v}"]'
+        for v in ("double-struck", "script", "fraktur", "bold-script", "bold-fraktur")
+    ),
+]
+
+
+def _mathjax_tree() -> Path:
+    """The MathJax 2.7 files of the ``jupyter-server-mathjax`` package."""
+    try:
+        import jupyter_server_mathjax
+    except ImportError as err:
+        raise RuntimeError(
+            "the exporters need MathJax 2.7 from the jupyter-server-mathjax package: "
+            "python -m pip install -r environment.txt"
+        ) from err
+    static = Path(jupyter_server_mathjax.__file__).parent / "static"
+    if not (static / "MathJax.js").is_file():
+        raise RuntimeError("no MathJax.js in the jupyter-server-mathjax package")
+    return static
 
 
 def _mathjax_config() -> str:

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import nbformat
 import pytest
-from test_site_browser import CHROMIUM, FLAGS, DevTools
+from test_site_browser import CHROMIUM
 
 from rlbook.course.lab_state import (
     KERNEL_DISPLAY_NAME,
@@ -26,6 +26,7 @@ from rlbook.course.lab_state import (
     lab_stable,
     main,
 )
+from rlbook.course.pdf import FLAGS, DevTools
 
 ROOT = Path(__file__).resolve().parents[1]
 CHAPTER = ROOT / "notebooks" / "01_rl_loop.ipynb"

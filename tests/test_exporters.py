@@ -10,6 +10,7 @@ import json
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -18,7 +19,7 @@ try:
     import tomllib
 except ImportError:  # Python 3.10
     from pip._vendor import tomli as tomllib
-from test_site_browser import CHROMIUM, browser, open_page  # noqa: F401 (fixture)
+from test_site_browser import CHROMIUM, browser  # noqa: F401 (fixture)
 
 from rlbook.course.exporters import RlbookInstructorExporter, RlbookStudentExporter
 from rlbook.course.hygiene import BEGIN, END, check_cell_indices
@@ -184,6 +185,49 @@ def served(pages):
     threading.Thread(target=httpd.serve_forever, daemon=True).start()
     yield f"http://127.0.0.1:{httpd.server_address[1]}/"
     httpd.shutdown()
+
+
+def open_page(tools, url):
+    """Load ``url``, wait until MathJax 2.7 (what the exporters' pages load) has
+    finished; return the failed requests."""
+    tools.events.clear()
+    tools.call("Page.navigate", url=url)
+    tools.wait_for("Page.loadEventFired")
+    if tools.js("!!document.querySelector('script[src*=\"MathJax.js\"]')"):
+        deadline = time.monotonic() + 60
+        while not tools.js("!!(window.MathJax && MathJax.Hub)"):
+            assert time.monotonic() < deadline, f"MathJax did not start on {url}"
+            time.sleep(0.2)
+        deadline = time.monotonic() + 30
+        while not tools.js(
+            "MathJax.Hub.queue.pending === 0 && MathJax.Hub.queue.running === 0 && "
+            "document.querySelectorAll('.MathJax_Processing').length === 0 && "
+            "!!document.querySelector('.MathJax, .MathJax_Display')"
+        ):
+            assert time.monotonic() < deadline, f"MathJax did not finish on {url}"
+            time.sleep(0.3)
+    time.sleep(0.3)
+    tools.js("1")  # collect the events that arrived meanwhile
+    origin = url.split("/", 3)[:3]
+    requests, failed = {}, []
+    for e in tools.events:
+        p = e.get("params", {})
+        if e.get("method") == "Network.requestWillBeSent":
+            requests[p["requestId"]] = p["request"]["url"]
+            target = p["request"]["url"]
+            if (
+                not target.startswith(("data:", "about:"))
+                and target.split("/", 3)[:3] != origin
+            ):
+                failed.append(f"request elsewhere: {target}")
+        elif e.get("method") == "Network.loadingFailed":
+            if requests.get(p["requestId"], "").startswith(("about:", "data:")):
+                continue  # not a network request
+            failed.append(f"{requests.get(p['requestId'], '?')}: {p.get('errorText')}")
+        elif e.get("method") == "Network.responseReceived":
+            if p["response"]["status"] >= 400:
+                failed.append(f"{p['response']['url']}: HTTP {p['response']['status']}")
+    return failed
 
 
 @pytest.fixture(scope="module")

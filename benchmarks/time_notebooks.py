@@ -51,7 +51,7 @@ HEADER = re.compile(
     r"\*\*Runs in\*\* about \d+ seconds under nbval on the reference machine "
     r"\(2 cores, where\s+`python -m timeit \"sum\(range\(1000000\)\)\"` "
     r"takes about 25 ms\), "
-    r"scaled from \d+ s measured\s+on a 2-core machine where that figure was "
+    r"scaled from \d+(?:\.\d+)? s measured\s+on a 2-core machine where that figure was "
     r"\d+(?:-\d+)? ms\."
 )
 
@@ -85,12 +85,13 @@ def readme_sentence(times: pd.DataFrame) -> str:
     lo = round(times[["calibration_start_ms", "calibration_end_ms"]].min(axis=None))
     hi = round(times[["calibration_start_ms", "calibration_end_ms"]].max(axis=None))
     total = times.reference_s.sum()
+    fig = f"{lo}" if lo == hi else f"{lo}-{hi}"
     return (
         "Run times are under nbval on the reference machine: 2 cores, where\n"
         '`python -m timeit "sum(range(1000000))"` takes about 25 ms (a free hosted '
         "notebook is\nsimilar). They come from one run of "
         "`python benchmarks/time_notebooks.py`\n(`data/notebook_times.csv`), on a "
-        f"2-core machine where that figure was {lo}-{hi} ms,\nscaled by the ratio; "
+        f"2-core machine where that figure was {fig} ms,\nscaled by the ratio; "
         f"the whole course runs in about {total / 60:.1f} minutes there."
     )
 

@@ -19,7 +19,11 @@ try:
     import tomllib
 except ImportError:  # Python 3.10
     from pip._vendor import tomli as tomllib
-from test_site_browser import CHROMIUM, browser  # noqa: F401 (fixture)
+from test_site_browser import (  # noqa: F401 (browser is a fixture)
+    CHROMIUM,
+    browser,
+    failed_requests,
+)
 
 from rlbook.course.exporters import RlbookInstructorExporter, RlbookStudentExporter
 from rlbook.course.hygiene import BEGIN, END, check_cell_indices
@@ -206,28 +210,7 @@ def open_page(tools, url):
         ):
             assert time.monotonic() < deadline, f"MathJax did not finish on {url}"
             time.sleep(0.3)
-    time.sleep(0.3)
-    tools.js("1")  # collect the events that arrived meanwhile
-    origin = url.split("/", 3)[:3]
-    requests, failed = {}, []
-    for e in tools.events:
-        p = e.get("params", {})
-        if e.get("method") == "Network.requestWillBeSent":
-            requests[p["requestId"]] = p["request"]["url"]
-            target = p["request"]["url"]
-            if (
-                not target.startswith(("data:", "about:"))
-                and target.split("/", 3)[:3] != origin
-            ):
-                failed.append(f"request elsewhere: {target}")
-        elif e.get("method") == "Network.loadingFailed":
-            if requests.get(p["requestId"], "").startswith(("about:", "data:")):
-                continue  # not a network request
-            failed.append(f"{requests.get(p['requestId'], '?')}: {p.get('errorText')}")
-        elif e.get("method") == "Network.responseReceived":
-            if p["response"]["status"] >= 400:
-                failed.append(f"{p['response']['url']}: HTTP {p['response']['status']}")
-    return failed
+    return failed_requests(tools, url)
 
 
 @pytest.fixture(scope="module")

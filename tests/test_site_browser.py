@@ -53,6 +53,12 @@ def open_page(tools, url):
     tools.call("Page.navigate", url=url)
     tools.wait_for("Page.loadEventFired")
     assert tools.js(MATH_DONE), f"MathJax did not start on {url}"
+    return failed_requests(tools, url)
+
+
+def failed_requests(tools, url):
+    """The requests of the page at ``url`` that failed or left its origin (read
+    from the DevTools events since the page was opened)."""
     time.sleep(0.3)
     tools.js("1")  # collect the events that arrived meanwhile
     origin = url.split("/", 3)[:3]

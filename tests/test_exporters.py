@@ -173,22 +173,10 @@ def test_the_student_page_has_no_solution_and_no_check_output(pages):
 
 @pytest.fixture(scope="module")
 def served(pages):
-    import functools
-    import http.server
-    import threading
+    from rlbook.course.pdf import serve
 
-    handler = functools.partial(
-        type(
-            "Quiet",
-            (http.server.SimpleHTTPRequestHandler,),
-            {"log_message": lambda *a: None},
-        ),
-        directory=str(pages),
-    )
-    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
-    threading.Thread(target=httpd.serve_forever, daemon=True).start()
-    yield f"http://127.0.0.1:{httpd.server_address[1]}/"
-    httpd.shutdown()
+    with serve(pages) as url:
+        yield url
 
 
 def open_page(tools, url):

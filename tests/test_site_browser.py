@@ -5,16 +5,13 @@ scrolls inside its own box at 1280 and 390 px, and a one-slider explorer's frame
 changes when its slider moves. Driven over the DevTools protocol
 (``websocket-client``, through ``rlbook.course.pdf``)."""
 
-import functools
-import http.server
 import shutil
-import threading
 import time
 
 import pytest
 from _book import book
 
-from rlbook.course.pdf import MATH_DONE, chromium
+from rlbook.course.pdf import MATH_DONE, chromium, serve
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 pytestmark = pytest.mark.skipif(
@@ -26,19 +23,8 @@ pytestmark = pytest.mark.skipif(
 @pytest.fixture(scope="module")
 def server():
     site = book()["out"] / "student"
-    handler = functools.partial(
-        type(
-            "Quiet",
-            (http.server.SimpleHTTPRequestHandler,),
-            {"log_message": lambda *a: None},
-        ),
-        directory=str(site),
-    )
-    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
-    thread = threading.Thread(target=httpd.serve_forever, daemon=True)
-    thread.start()
-    yield f"http://127.0.0.1:{httpd.server_address[1]}/", site
-    httpd.shutdown()
+    with serve(site) as url:
+        yield url, site
 
 
 @pytest.fixture(scope="module")

@@ -32,7 +32,7 @@ from rlbook.stats import moving_average
 def test_reference_passes_with_one_line(check, fn, line, capsys):
     check(fn)
     out = capsys.readouterr().out
-    assert out.count("\n") == 1 and line in out and out.startswith("\u2713 Exercise 7.")
+    assert out.count("\n") == 1 and line in out and out.startswith("\u2713 Exercise 8.")
     assert "checks passed" in out
 
 

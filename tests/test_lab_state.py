@@ -101,7 +101,10 @@ def test_each_explorer_output_carries_its_saved_figure():
         for out in cell.get("outputs", [])
         if VIEW in out.get("data", {})
     ]
+    for data in views:  # as a fresh execution leaves them: no stored figure yet
+        data.pop("image/png", None)
     assert views and add_stored_figures(nb) == len(views)
+    assert add_stored_figures(nb) == 0  # once is enough
     for data in views:
         assert data["image/png"] in images
         assert base64.b64decode(data["image/png"]).startswith(b"\x89PNG")

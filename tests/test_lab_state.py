@@ -7,6 +7,7 @@ from __future__ import annotations
 import base64
 import json
 import os
+import platform
 import shutil
 import socket
 import subprocess
@@ -152,7 +153,12 @@ def lab(tmp_path_factory):
     shutil.copytree(ROOT / "data", root / "data")
     (root / "notebooks").mkdir()
     shutil.copyfile(CHAPTER, root / "notebooks" / "committed.ipynb")
-    fixed = nbformat.writes(nbformat.from_dict(_fixed())) + "\n"
+    nb = _fixed()
+    # JupyterLab records the running kernel's Python version when it opens a
+    # notebook: the chapters carry the version that executed them, so on another
+    # Python this one field changes on open whatever the widget state holds
+    nb["metadata"]["language_info"]["version"] = platform.python_version()
+    fixed = nbformat.writes(nbformat.from_dict(nb)) + "\n"
     (root / "notebooks" / "fixed.ipynb").write_text(fixed, encoding="utf-8")
     port, token = _port(), "rlbook-lab-test"
     cmd = [sys.executable, "-m", "jupyter", "lab", "--no-browser"]
@@ -260,9 +266,7 @@ def test_jupyterlab_saves_the_fixed_chapter_unchanged(lab):
     dirty, (images, texts), unchanged = _open_and_save(tools, root, url, "fixed.ipynb")
     assert dirty is False and unchanged is True
     assert texts == 0 and images >= 1
-    if (root / "notebooks" / "committed.ipynb").read_text(encoding="utf-8") != (
-        root / "notebooks" / "fixed.ipynb"
-    ).read_text(encoding="utf-8"):
+    if json.loads(CHAPTER.read_text(encoding="utf-8")) != _fixed():  # not fixed yet
         _, (old_images, old_texts), unchanged = _open_and_save(
             tools, root, url, "committed.ipynb"
         )

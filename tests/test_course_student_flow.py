@@ -12,6 +12,7 @@ import functools
 import json
 import os
 import re
+import site
 import subprocess
 import sys
 import zipfile
@@ -150,6 +151,18 @@ def test_student_pack_installs_in_a_fresh_venv_and_runs_a_chapter(tmp_path):
         check=True,
     )
     python = str(venv / "bin" / "python")
+    # --system-site-packages shows the base interpreter's packages; when the tests
+    # run in a venv themselves, show that venv's too (listed after the new venv's
+    # own, so rlbook still comes from the pack)
+    purelib = subprocess.run(
+        [python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout.strip()
+    Path(purelib, "_outer_env.pth").write_text(
+        "\n".join(site.getsitepackages()) + "\n", encoding="utf-8"
+    )
     env = {
         k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "JUPYTER"))
     }

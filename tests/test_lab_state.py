@@ -7,7 +7,6 @@ from __future__ import annotations
 import base64
 import json
 import os
-import platform
 import shutil
 import socket
 import subprocess
@@ -143,6 +142,25 @@ def _wait(check, timeout, what):
     raise TimeoutError(what)
 
 
+def _kernel_python_version() -> str:
+    """The Python version of the kernel JupyterLab starts for ``python3`` (a
+    kernelspec registered elsewhere may run another interpreter than the tests)."""
+    specs = subprocess.run(
+        [sys.executable, "-m", "jupyter", "kernelspec", "list", "--json"],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
+    argv = json.loads(specs)["kernelspecs"]["python3"]["spec"]["argv"]
+    python = shutil.which(argv[0]) or argv[0]
+    return subprocess.run(
+        [python, "-c", "import platform; print(platform.python_version())"],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout.strip()
+
+
 @pytest.fixture(scope="module")
 def lab(tmp_path_factory):
     """JupyterLab on a folder with chapter 1 as committed and as fixed, and a
@@ -157,7 +175,7 @@ def lab(tmp_path_factory):
     # JupyterLab records the running kernel's Python version when it opens a
     # notebook: the chapters carry the version that executed them, so on another
     # Python this one field changes on open whatever the widget state holds
-    nb["metadata"]["language_info"]["version"] = platform.python_version()
+    nb["metadata"]["language_info"]["version"] = _kernel_python_version()
     fixed = nbformat.writes(nbformat.from_dict(nb)) + "\n"
     (root / "notebooks" / "fixed.ipynb").write_text(fixed, encoding="utf-8")
     port, token = _port(), "rlbook-lab-test"

@@ -392,15 +392,3 @@ def test_experiment_rows(monkeypatch):
     assert lqr["gain_error"] == pytest.approx(want, rel=1e-3)
     with pytest.raises(ValueError, match="variant must be one of"):
         exp.run_variant("nope", 0)
-
-
-def test_bootstrap_ci_covers_and_is_reproducible():
-    from rlbook.experiments.ppo import bootstrap_ci
-
-    x = np.random.default_rng(0).normal(10.0, 1.0, 50)
-    est, lo, hi = bootstrap_ci(x)
-    assert lo < 10.0 < hi and est == pytest.approx(x.mean())
-    assert bootstrap_ci(x) == (est, lo, hi)
-    assert bootstrap_ci(x, stat=np.median)[0] == pytest.approx(np.median(x))
-    with pytest.raises(ValueError, match="values must be"):
-        bootstrap_ci([])

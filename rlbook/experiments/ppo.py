@@ -41,7 +41,6 @@ __all__ = [
     "PENDULUM_CONFIG",
     "SUMMARY_COLUMNS",
     "VARIANTS",
-    "bootstrap_ci",
     "lqr_gain",
     "run",
     "run_variant",
@@ -115,32 +114,6 @@ SUMMARY_COLUMNS = (
 
 EVAL_EPISODES = 100
 SOLVED = 475.0
-
-
-def bootstrap_ci(
-    values: Any, stat: Any = np.mean, level: float = 0.95, n_boot: int = 10_000
-) -> tuple[float, float, float]:
-    """``(stat(values), low, high)``: the statistic and its percentile bootstrap
-    interval (``n_boot`` resamples with replacement, generator seeded with 0, so
-    the interval is reproducible).
-
-    Examples
-    --------
-    >>> est, lo, hi = bootstrap_ci([1.0, 2.0, 3.0, 4.0])
-    >>> est, lo <= est <= hi, round(lo, 2) >= 1.0
-    (2.5, True, True)
-    """
-    x = np.asarray(values, dtype=float)
-    if x.ndim != 1 or x.size == 0 or not np.all(np.isfinite(x)):
-        raise ValueError(f"values must be a non-empty 1-D finite array, got {x!r}")
-    if not 0 < level < 1:
-        raise ValueError(f"level must be in (0, 1), got {level}")
-    rng = np.random.default_rng(0)
-    idx = rng.integers(x.size, size=(n_boot, x.size))
-    boots = np.apply_along_axis(stat, 1, x[idx])
-    tail = 100 * (1 - level) / 2
-    lo, hi = np.percentile(boots, [tail, 100 - tail])
-    return float(stat(x)), float(lo), float(hi)
 
 
 def lqr_gain(run: Any) -> np.ndarray:

@@ -11,7 +11,6 @@ import shutil
 import socket
 import subprocess
 import sys
-import tempfile
 import time
 import urllib.request
 from pathlib import Path
@@ -26,7 +25,7 @@ from rlbook.course.lab_state import (
     lab_stable,
     main,
 )
-from rlbook.course.pdf import FLAGS, DevTools
+from rlbook.course.pdf import chromium
 
 ROOT = Path(__file__).resolve().parents[1]
 CHAPTER = ROOT / "notebooks" / "01_rl_loop.ipynb"
@@ -190,12 +189,6 @@ def lab(tmp_path_factory):
     server = subprocess.Popen(
         cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
     )
-    profile = Path(tempfile.mkdtemp(prefix="rlbook-chromium-"))
-    browser = subprocess.Popen(
-        [CHROMIUM, *FLAGS, f"--user-data-dir={profile}", "about:blank"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
     base = f"http://127.0.0.1:{port}"
 
     def answers():
@@ -207,28 +200,14 @@ def lab(tmp_path_factory):
 
     try:
         _wait(answers, 90, "jupyter lab did not answer")
-        port_file = profile / "DevToolsActivePort"
-        _wait(
-            lambda: port_file.is_file() and len(port_file.read_text().split()) >= 2,
-            60,
-            "chromium did not open its DevTools port",
-        )
-        devtools = port_file.read_text().split()[0]
-        with urllib.request.urlopen(f"http://127.0.0.1:{devtools}/json/list") as r:
-            target = next(t for t in json.load(r) if t["type"] == "page")
-        tools = DevTools(target["webSocketDebuggerUrl"])
-        for domain in ("Network", "Page", "Runtime"):
-            tools.call(f"{domain}.enable")
-        yield tools, root, f"{base}/lab/tree/notebooks/{{}}?reset&token={token}"
-        tools.ws.close()
+        with chromium(CHROMIUM) as tools:
+            yield tools, root, f"{base}/lab/tree/notebooks/{{}}?reset&token={token}"
     finally:
-        for proc in (browser, server):
-            proc.terminate()
-            try:
-                proc.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-        shutil.rmtree(profile, ignore_errors=True)
+        server.terminate()
+        try:
+            server.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            server.kill()
 
 
 def _open_and_save(tools, root, url, name):

@@ -18,6 +18,12 @@ One protocol, defined once:
 - **Intervals over seeds.** A result over runs is a median or interquartile mean
   (:func:`iqm`) with a 95% percentile-bootstrap interval
   (:func:`bootstrap_interval`, as rliable reports them).
+- **Cheap, not different.** Episodes are played without the per-step work of
+  ``gym.make``'s wrappers (:class:`rlbook.rollout.FastStep`) and, for an agent
+  with a batched ``greedy_actions(states)``, side by side on copies of the env
+  with one batched greedy decision per step (:data:`LANES` at a time); what is
+  reported is exactly what the one-episode-after-another protocol gives: the same
+  returns, lengths, verdicts and counted steps.
 - **Every step counts.** An :class:`Evaluation` carries the number of environment
   steps its episodes took, so a run reports ``env_steps`` (training),
   ``eval_steps`` (every check and evaluation episode) and ``total_env_steps``
@@ -26,17 +32,26 @@ One protocol, defined once:
 
 from __future__ import annotations
 
+import copy
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from rlbook._validate import check_int, check_seed
-from rlbook.rollout import run_episode
+from rlbook.rollout import (
+    FastStep,
+    _action_checker,
+    _max_steps,
+    _plain_stack,
+    run_episode,
+)
 
 __all__ = [
     "CHECK_SEED",
     "EVAL_SEED",
+    "LANES",
     "MAX_CHECKS",
     "MAX_RUN_SEED",
     "SEEDS_PER_CHECK",
@@ -64,6 +79,10 @@ MAX_RUN_SEED = 1_000
 SEEDS_PER_CHECK = 1_000
 #: checks one run may make
 MAX_CHECKS = 10_000
+#: episodes an evaluation plays side by side (agents with ``greedy_actions``);
+#: it starts with 4 and runs at most 4 + twice the episodes already handed over
+#: in seed order ahead, so a check that gives up early plays few episodes in vain
+LANES = 32
 _SEEDS_PER_RUN = SEEDS_PER_CHECK * MAX_CHECKS
 #: first seed of the final evaluations (after every check seed of every run)
 EVAL_SEED = CHECK_SEED + MAX_RUN_SEED * _SEEDS_PER_RUN
@@ -195,12 +214,8 @@ def evaluate_greedy(agent: Any, env: Any, seeds: Any, *, max_steps: int | None =
     seeds = [check_seed(s) for s in seeds]
     if not seeds:
         raise ValueError("seeds must hold at least one episode seed")
-    returns = np.empty(len(seeds))
-    lengths = np.empty(len(seeds), dtype=np.int64)
-    for i, s in enumerate(seeds):
-        res = run_episode(agent, env, s, True, max_steps)
-        returns[i], lengths[i] = res.episode_return, res.length
-    return Evaluation(returns, lengths)
+    returns, lengths = _play_episodes(agent, env, seeds, max_steps)
+    return Evaluation(np.asarray(returns, dtype=float), np.asarray(lengths, np.int64))
 
 
 def return_bound(env: Any) -> float | None:
@@ -254,16 +269,157 @@ def solved_check(
     seeds = [check_seed(s) for s in seeds]
     if not seeds:
         raise ValueError("seeds must hold at least one episode seed")
-    need = float(score) * len(seeds)
-    returns, lengths = [], []
-    for i, s in enumerate(seeds):
-        res = run_episode(agent, env, s, True)
+    need, n = float(score) * len(seeds), len(seeds)
+
+    def out_of_reach(returns: list[float]) -> bool:  # after episode len(returns)
+        left = n - len(returns)
+        return sum(returns) + left * max_return < need
+
+    give_up = None if max_return is None else out_of_reach
+    returns, lengths = _play_episodes(agent, env, seeds, None, give_up)
+    return Evaluation(np.asarray(returns, dtype=float), np.asarray(lengths, np.int64))
+
+
+# ------------------------------------------------------------ playing the episodes
+def _play_episodes(
+    agent: Any,
+    env: Any,
+    seeds: list[int],
+    max_steps: int | None = None,
+    give_up: Callable[[list[float]], bool] | None = None,
+) -> tuple[list[float], list[int]]:
+    """Returns and lengths of greedy episodes from ``env.reset(seed=s)``, one per
+    seed in order, as :func:`rlbook.rollout.run_episode` plays them; after
+    episode ``i`` stop when ``give_up(returns of episodes 0..i)`` is True.
+
+    One after another on ``env`` (with :class:`rlbook.rollout.FastStep`), or in
+    lockstep (:class:`_Lockstep`) when that cannot change anything: the agent
+    decides a batch with ``greedy_actions`` and the env is a plain ``gym.make``
+    stack around one of Gymnasium's own environments without rendering, whose
+    episode from ``reset(seed=s)`` depends on ``s`` only."""
+    if _lockstep_ok(agent, env):
+        return _Lockstep(agent, env, seeds, max_steps).play(give_up)
+    stepper = FastStep(env)
+    returns: list[float] = []
+    lengths: list[int] = []
+    for s in seeds:
+        res = run_episode(agent, stepper, s, True, max_steps)
         returns.append(res.episode_return)
         lengths.append(res.length)
-        left = len(seeds) - i - 1
-        if max_return is not None and sum(returns) + left * max_return < need:
+        if give_up is not None and give_up(returns):
             break
-    return Evaluation(np.asarray(returns, dtype=float), np.asarray(lengths, np.int64))
+    return returns, lengths
+
+
+def _lockstep_ok(agent: Any, env: Any) -> bool:
+    if not callable(getattr(agent, "greedy_actions", None)):
+        return False
+    if not callable(getattr(agent, "greedy_action", None)):
+        return False
+    if _plain_stack(env) is None:
+        return False
+    base = env.unwrapped
+    known = type(base).__module__.startswith("gymnasium.envs.")
+    return known and getattr(base, "render_mode", None) is None
+
+
+def _lane_copy(env: Any) -> Any:
+    """A private copy of ``env`` whose base env checks a Python ``int`` action in
+    its ``Discrete`` space in one comparison (the answer ``Discrete.contains``
+    gives; anything else still goes to ``Discrete.contains``)."""
+    import gymnasium as gym
+
+    lane = copy.deepcopy(env)
+    space = getattr(lane.unwrapped, "action_space", None)
+    if type(space) is gym.spaces.Discrete and space.dtype == np.int64:
+        lo, hi, full = int(space.start), int(space.start + space.n), space.contains
+        space.contains = lambda x: (type(x) is int and lo <= x < hi) or full(x)
+    return lane
+
+
+class _Lockstep:
+    """Greedy episodes played side by side on up to :data:`LANES` copies of the
+    env, one ``agent.greedy_actions`` call per step for all of them, started in
+    seed order as lanes free up.
+
+    Each episode is exactly the one :func:`rlbook.rollout.run_episode` plays
+    (same reset seed, the same greedy actions, the same checks, step cap and
+    truncation); results are handed over in seed order, so ``give_up`` sees
+    what the sequential loop sees and the episodes after the one it stops at,
+    played ahead, are dropped uncounted. An error in an episode (a bad action,
+    a failing step) is raised when its turn comes, as the sequential loop would
+    raise it, and never for an episode that loop would not have played."""
+
+    def __init__(self, agent: Any, env: Any, seeds: list[int], max_steps) -> None:
+        self.agent, self.seeds = agent, seeds
+        self.limit = _max_steps(env, max_steps)
+        self.check = _action_checker(env)
+        self.envs = [FastStep(_lane_copy(env)) for _ in range(min(len(seeds), LANES))]
+        self.free = list(range(len(self.envs)))[::-1]
+        self.running: dict[int, list] = {}  # lane -> [episode, obs, return, t]
+        self.done: dict[int, Any] = {}  # episode -> (return, length) or error
+        self.started = self.handed = 0
+
+    def play(self, give_up) -> tuple[list[float], list[int]]:
+        """Returns and lengths, as :func:`_play_episodes`."""
+        returns: list[float] = []
+        lengths: list[int] = []
+        while len(returns) < len(self.seeds):
+            self._start()
+            if self.running:
+                self._step_all()
+            while len(returns) in self.done:  # the next episode in seed order
+                res = self.done.pop(len(returns))
+                if isinstance(res, Exception):
+                    raise res
+                returns.append(res[0])
+                lengths.append(res[1])
+                self.handed += 1
+                if give_up is not None and give_up(returns):
+                    return returns, lengths
+        return returns, lengths
+
+    def _start(self) -> None:
+        ahead = min(len(self.seeds), 4 + 2 * self.handed)
+        while self.free and self.started < ahead:
+            i, lane = self.started, self.free.pop()
+            self.started += 1
+            try:
+                obs, _ = self.envs[lane].reset(seed=self.seeds[i])
+            except Exception as err:  # raised in its turn
+                self._end(lane, i, err)
+                continue
+            self.running[lane] = [i, obs, 0.0, 0]
+
+    def _end(self, lane: int, i: int, result: Any) -> None:
+        self.done[i] = result
+        self.running.pop(lane, None)
+        self.free.append(lane)
+
+    def _step_all(self) -> None:
+        lanes = list(self.running)
+        states = [self.running[k][1] for k in lanes]
+        try:
+            actions = self.agent.greedy_actions(states)
+        except Exception:  # each state then asks greedy_action (errors in turn)
+            actions = None
+        for j, lane in enumerate(lanes):
+            ep = self.running[lane]
+            i, s, total, t = ep
+            try:
+                a = self.agent.greedy_action(s) if actions is None else actions[j]
+                s, r, terminated, truncated, _ = self.envs[lane].step(
+                    self.check(a, s, t)
+                )
+                total += float(r)
+                t += 1
+            except Exception as err:
+                self._end(lane, i, err)
+                continue
+            if terminated or truncated or t >= self.limit:
+                self._end(lane, i, (float(total), t))
+            else:
+                ep[1], ep[2], ep[3] = s, total, t
 
 
 def iqm(values: Any) -> float:

@@ -73,7 +73,7 @@ from rlbook.evaluation import (
     solved_check,
 )
 from rlbook.nn import MLP, Adam, mse_loss
-from rlbook.rollout import TrainingRun, make_history
+from rlbook.rollout import FastStep, TrainingRun, make_history
 
 __all__ = [
     "ActorCriticConfig",
@@ -477,6 +477,9 @@ class MLPSoftmaxPolicy(_SoftmaxPolicy):
         return self.net.backward(dz, cache)[1]
 
 
+_EPS = float(np.finfo(float).eps)
+
+
 class PolicyGradientAgent:
     """An agent acting with a softmax policy.
 
@@ -537,6 +540,45 @@ class PolicyGradientAgent:
         """The most probable action (the largest logit; ties to the lowest index)."""
         z = self.policy.logits(state).tolist()
         return z.index(max(z))
+
+    def greedy_actions(self, states: Any) -> list[int]:
+        """``[greedy_action(s) for s in states]``, exactly, from one batched
+        product for the linear policy (the lockstep evaluation's batch).
+
+        ``X @ W + b`` for a batch may round differently from ``x @ W + b`` for
+        one state, but in any summation order (with or without fused
+        multiply-adds) each logit is within
+        :math:`\\gamma_{d+1} (\\sum_i |x_i W_{ia}| + |b_a|)` of its exact value,
+        :math:`\\gamma_k \\approx k\\,2^{-53}`. The batch keeps its argmax for a
+        state whose best logit beats every other by more than the sum of their
+        two bounds taken as :math:`4 (d + 2)\\,\\epsilon` times that sum
+        (:math:`\\epsilon = 2^{-52}`: eight times the worst case), as the
+        one-state product then has the same argmax. Any other state (a near tie,
+        a non-finite logit, not a float vector of ``n_features`` numbers), and
+        every state of another policy, is decided by :meth:`greedy_action`.
+        """
+        states = list(states)
+        pi = self.policy
+        d = getattr(pi, "n_features", 0)
+        if not isinstance(pi, LinearSoftmaxPolicy) or not all(
+            type(s) is np.ndarray and s.shape == (d,) and s.dtype.kind == "f"
+            for s in states
+        ):
+            return [self.greedy_action(s) for s in states]
+        W, b = pi.params["W"], pi.params["b"]
+        X = np.array(states, dtype=float)
+        Z = X @ W + b
+        bound = np.abs(X) @ np.abs(W) + np.abs(b)
+        bound *= 4 * (d + 2) * _EPS
+        rows, best = np.arange(len(states)), Z.argmax(axis=1)
+        # the margin of the best logit over each other one, beyond that one's bound
+        margin = Z[rows, best][:, None] - Z - bound
+        margin[rows, best] = np.inf
+        sure = margin.min(axis=1) > bound[rows, best]  # False for NaN or inf
+        out = best.tolist()
+        for i in np.flatnonzero(~sure).tolist():
+            out[i] = self.greedy_action(states[i])
+        return out
 
 
 # ------------------------------------------------------------------ training
@@ -908,6 +950,7 @@ def train_reinforce(
         critic, critic_opt = _make_critic(cfg, n_features, rng)
     mean_baseline = 0.0
     log = _EpisodeLog(cfg, env, seed, on_solved)
+    env = FastStep(env)  # the same steps without the wrappers' per-step work
 
     obs, _ = env.reset(seed=seed)
     for episode in range(cfg.max_episodes):
@@ -977,6 +1020,7 @@ def train_actor_critic(
     critic, critic_opt = _make_critic(cfg, n_features, rng)
     segment = math.inf if cfg.n_steps is None else cfg.n_steps
     log = _EpisodeLog(cfg, env, seed, on_solved)
+    env = FastStep(env)  # the same steps without the wrappers' per-step work
     steps = 0
 
     obs, _ = env.reset(seed=seed)

@@ -35,10 +35,12 @@ __all__ = [
     "HISTORY_COLUMNS",
     "Agent",
     "EpisodeResult",
+    "FastStep",
     "PolicyAgent",
     "SeedRuns",
     "TrainingRun",
     "evaluate",
+    "fast_step",
     "make_history",
     "run_episode",
     "train_seeds",
@@ -160,6 +162,105 @@ def _action_checker(env: Any) -> Any:
         return a
 
     return check
+
+
+def _plain_stack(env: Any) -> tuple[Any, int | None] | None:
+    """The base env and the time limit when ``env`` is the plain stack
+    ``gym.make`` builds (at most one each of Gymnasium's own ``TimeLimit``,
+    ``OrderEnforcing`` and ``PassiveEnvChecker``, exactly those classes, around
+    the base env); None for anything else."""
+    from gymnasium.wrappers import OrderEnforcing, PassiveEnvChecker, TimeLimit
+
+    plain = (TimeLimit, OrderEnforcing, PassiveEnvChecker)
+    seen: list[type] = []
+    w, limit = env, None
+    while type(w) in plain and type(w) not in seen:
+        seen.append(type(w))
+        if type(w) is TimeLimit:
+            limit = int(w._max_episode_steps)
+        w = w.env
+    if hasattr(w, "env") or w is not getattr(env, "unwrapped", None):
+        return None  # another wrapper, a repeated one, or no Gymnasium env
+    return w, limit
+
+
+def fast_step(env: Any) -> tuple[Callable[[Any], tuple], int | None]:
+    """``(step, limit)``: the base env's ``step`` and the ``TimeLimit`` the caller
+    must apply, when ``env`` is a plain ``gym.make`` stack (see :class:`FastStep`);
+    else ``(env.step, None)``, the whole stack, which applies its own limit."""
+    stack = _plain_stack(env)
+    if stack is None:
+        return env.step, None
+    return stack[0].step, stack[1]
+
+
+class FastStep:
+    """``env`` stepped without the per-step work of the wrappers ``gym.make``
+    adds, with exactly the same results.
+
+    ``gym.make("CartPole-v1")`` is ``TimeLimit(OrderEnforcing(PassiveEnvChecker(
+    CartPoleEnv)))``: the checker validates the first step only, the order
+    check only guards against stepping before a reset, and the time limit counts
+    steps. When ``env`` is that plain stack (Gymnasium's own wrapper classes, each
+    at most once, nothing else), :meth:`step` calls the base env's ``step``
+    directly and applies the time limit here exactly as ``TimeLimit`` does
+    (``truncated = True`` once the episode's ``limit``-th step is taken, whether
+    or not it also terminated). Any other env is stepped through ``env.step``.
+    :meth:`reset` always goes through the whole stack.
+
+    After stepping this way the ``TimeLimit`` wrapper's own counter has not
+    moved: reset ``env`` before stepping it directly again.
+
+    Attributes
+    ----------
+    env : gymnasium.Env
+    fast : bool
+        True when the wrappers are skipped.
+    limit : int or None
+        The time limit applied here (None when there is none or ``fast`` is
+        False).
+    elapsed : int
+        Steps since the last :meth:`reset`.
+
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> env = FastStep(gym.make("CartPole-v1", max_episode_steps=3))
+    >>> _ = env.reset(seed=0)
+    >>> [env.step(0)[3] for _ in range(3)], env.fast, env.limit
+    ([False, False, True], True, 3)
+    """
+
+    def __init__(self, env: Any) -> None:
+        self.env = env
+        stack = _plain_stack(env)
+        self.fast = stack is not None
+        self._step, self.limit = fast_step(env)
+        self.elapsed = 0
+
+    @property
+    def spec(self) -> Any:
+        """``env.spec``."""
+        return getattr(self.env, "spec", None)
+
+    @property
+    def action_space(self) -> Any:
+        """``env.action_space``."""
+        return getattr(self.env, "action_space", None)
+
+    def reset(self, **kwargs: Any) -> tuple:
+        """``env.reset(**kwargs)`` through the whole stack; restarts the count."""
+        self.elapsed = 0
+        return self.env.reset(**kwargs)
+
+    def step(self, action: Any) -> tuple:
+        """``(obs, reward, terminated, truncated, info)``, as ``env.step(action)``."""
+        obs, reward, terminated, truncated, info = self._step(action)
+        if self.limit is not None:
+            self.elapsed += 1
+            if self.elapsed >= self.limit:
+                truncated = True
+        return obs, reward, terminated, truncated, info
 
 
 def run_episode(

@@ -204,3 +204,126 @@ def test_two_views_counts_every_step():
         100 * row["stop_eval_return"]
     )
     assert row["final_total_env_steps"] == 1500 + row["final_eval_steps"]
+
+
+# ------------------------------------------------------------------ lockstep
+def _sequential(agent, env, seeds, score=None, max_return=None, max_steps=None):
+    """The protocol as written: one episode after another on ``env`` through all
+    its wrappers, giving up after the first episode that puts the mean out of
+    reach. The truth the lockstep evaluation must reproduce."""
+    from rlbook.rollout import run_episode
+
+    seeds = list(seeds)
+    returns, lengths = [], []
+    for i, s in enumerate(seeds):
+        res = run_episode(agent, env, s, True, max_steps)
+        returns.append(res.episode_return)
+        lengths.append(res.length)
+        left = len(seeds) - i - 1
+        need = None if score is None else score * len(seeds)
+        if max_return is not None and sum(returns) + left * max_return < need:
+            break
+    return returns, lengths
+
+
+class _Batched:
+    """A linear threshold controller on CartPole with a batched greedy action
+    (counted), so the lockstep path runs."""
+
+    def __init__(self, w, bad_episode_state=None):
+        self.w = np.asarray(w, dtype=float)
+        self.batches = 0
+        self.bad = bad_episode_state
+
+    def greedy_action(self, s):
+        if self.bad is not None and float(s[0]) == self.bad:
+            return 7  # not an action of CartPole
+        return int(float(np.dot(s, self.w)) > 0)
+
+    def greedy_actions(self, states):
+        self.batches += 1
+        return [self.greedy_action(s) for s in states]
+
+
+def _agents():
+    from rlbook.pg import LinearSoftmaxPolicy, MLPSoftmaxPolicy, PolicyGradientAgent
+
+    out = [_Batched([0.0, 0.0, 1.0, 0.0]), _Batched([0.0, 0.2, 1.0, 0.3])]
+    out.append(_Batched([0.1, 0.5, 1.0, 0.5]))  # balances to the limit mostly
+    for scale in (0.0, 1.0, 3.0):  # 0: every logit ties; the others: varied returns
+        pi = LinearSoftmaxPolicy(4, 2, init_scale=scale, rng=np.random.default_rng(3))
+        out.append(PolicyGradientAgent(pi, seed=0))
+    pi = LinearSoftmaxPolicy(4, 2)
+    pi.params["W"][:] = [[0.0, 0.1], [0.0, 0.6], [0.0, 1.0], [0.0, 0.5]]
+    out.append(PolicyGradientAgent(pi, seed=0))
+    mlp = MLPSoftmaxPolicy(4, 2, hidden=(8,), rng=np.random.default_rng(1))
+    out.append(PolicyGradientAgent(mlp, seed=0))
+    return out
+
+
+@pytest.mark.parametrize("k", range(8))
+def test_lockstep_evaluation_is_the_sequential_protocol(k):
+    from rlbook.evaluation import solved_check
+
+    agent = _agents()[k]
+    env = gym.make("CartPole-v1")
+    seeds = check_seeds(1, 2, 24)
+    full = _sequential(agent, gym.make("CartPole-v1"), seeds)
+    ev = evaluate_greedy(agent, env, seeds)
+    assert ev.returns.tolist() == full[0] and ev.lengths.tolist() == full[1]
+    capped = _sequential(agent, gym.make("CartPole-v1"), seeds[:20], max_steps=37)
+    ev = evaluate_greedy(agent, env, seeds[:20], max_steps=37)
+    assert (ev.returns.tolist(), ev.lengths.tolist()) == capped
+    # give-up points from hopeless to just reachable (episodes depend on their
+    # seed only, so the sequential check plays a prefix of ``full``)
+    for score in (10.0, 100.0, 300.0, 450.0, float(np.mean(full[0])), 500.0):
+        n = next(
+            (
+                i + 1
+                for i in range(len(seeds))
+                if sum(full[0][: i + 1]) + (len(seeds) - i - 1) * 500.0
+                < score * len(seeds)
+            ),
+            len(seeds),
+        )
+        want = (full[0][:n], full[1][:n])
+        if score == 300.0:  # and once played as written
+            assert want == _sequential(agent, gym.make("CartPole-v1"), seeds, 300, 500)
+        ev = solved_check(agent, env, seeds, score, max_return=500.0)
+        assert (ev.returns.tolist(), ev.lengths.tolist()) == want
+        assert ev.steps == sum(want[1])  # the steps of those episodes, no more
+        assert ev.solved(score, len(seeds)) == (np.mean(full[0]) >= score)
+    if isinstance(agent, _Batched):
+        assert agent.batches > 0  # the lockstep path was the one tested
+
+
+def test_lockstep_raises_an_episode_error_only_when_its_turn_comes():
+    from rlbook.evaluation import solved_check
+
+    env = gym.make("CartPole-v1")
+    seeds = check_seeds(0, 0, 30)
+    first = [float(env.reset(seed=s)[0][0]) for s in seeds]
+    # episode 12 chooses an invalid action at its first step
+    agent = _Batched([0.0, 0.0, 1.0, 0.0], bad_episode_state=first[12])
+    quick = _sequential(agent, gym.make("CartPole-v1"), seeds, 400.0, 500.0)
+    assert len(quick[0]) < 12  # the sequential check gives up before episode 12
+    ev = solved_check(agent, env, seeds, 400.0, max_return=500.0)
+    assert (ev.returns.tolist(), ev.lengths.tolist()) == quick
+    with pytest.raises(ValueError, match=r"action 7 .*step 0\)"):
+        _sequential(agent, gym.make("CartPole-v1"), seeds)
+    with pytest.raises(ValueError, match=r"action 7 .*step 0\)"):
+        evaluate_greedy(agent, env, seeds)
+
+
+def test_lockstep_leaves_the_callers_env_and_other_envs_alone():
+    from rlbook.evaluation import _lockstep_ok
+
+    agent = _agents()[0]
+    assert _lockstep_ok(agent, gym.make("CartPole-v1"))
+    assert not _lockstep_ok(_Const(0), gym.make("CartPole-v1"))  # no batch
+    wrapped = gym.wrappers.TransformReward(gym.make("CartPole-v1"), lambda r: r)
+    assert not _lockstep_ok(agent, wrapped)
+    env = gym.make("CartPole-v1")
+    before = env.unwrapped.action_space.contains
+    evaluate_greedy(agent, env, eval_seeds(0, 5))
+    assert env.unwrapped.action_space.contains == before

@@ -340,6 +340,60 @@ def test_checks_play_their_own_seeds_and_change_nothing(train):
     assert a["total_env_steps"] == a["env_steps"] + a["eval_steps"]
 
 
+@pytest.mark.parametrize(
+    ("train", "kw"),
+    [
+        (train_reinforce, {}),
+        (train_reinforce, {"baseline": "value"}),
+        (train_actor_critic, {}),
+        (train_actor_critic, {"n_steps": 7, "lam": 0.5}),  # segments cross the limit
+    ],
+)
+def test_fast_stepping_changes_nothing(train, kw):
+    # a plain gym.make stack is stepped past its wrappers (rlbook.rollout.FastStep)
+    # and checked in lockstep; behind one more wrapper every step and every check
+    # episode goes through the whole stack one after another, as before
+    def make():
+        return gym.make("CartPole-v1", max_episode_steps=30)
+
+    kw = {**kw, "max_episodes": 60, "solve_score": 25.0, "check_episodes": 20}
+    fast = train(make(), seed=1, on_solved=lambda agent: None, **kw)
+    slow = train(gym.Wrapper(make()), seed=1, on_solved=lambda agent: None, **kw)
+    h1, h2 = fast.history.drop(columns="time_s"), slow.history.drop(columns="time_s")
+    pd.testing.assert_frame_equal(h1, h2)
+    assert h1["truncated"].sum() >= 3 and h1["check_return"].notna().any()
+    assert fast.history.attrs == slow.history.attrs
+    for k, p in fast.agent.policy.params.items():
+        assert np.array_equal(p, slow.agent.policy.params[k])
+
+
+def test_greedy_actions_are_greedy_action_exactly():
+    rng = np.random.default_rng(0)
+    states = [rng.normal(size=4) * 10.0 ** rng.integers(-3, 3) for _ in range(300)]
+    states += [s.astype(np.float32) for s in states[:50]]
+    pi = LinearSoftmaxPolicy(4, 3, init_scale=1.0, rng=rng)
+    tie = LinearSoftmaxPolicy(4, 2)  # W = 0: every state a tie, action 0
+    near = LinearSoftmaxPolicy(4, 2, init_scale=1.0, rng=rng)
+    near.params["W"][:, 1] = near.params["W"][:, 0] * (1 + 1e-13)  # near ties
+    mlp = MLPSoftmaxPolicy(4, 2, hidden=(5,), rng=rng)
+    for policy in (pi, tie, near, mlp):
+        agent = PolicyGradientAgent(policy, seed=0)
+        want = [agent.greedy_action(s) for s in states]
+        calls = []
+        single = agent.greedy_action
+        agent.greedy_action = lambda s, f=single, c=calls: c.append(1) or f(s)
+        assert agent.greedy_actions(states) == want
+        if policy is pi:
+            assert len(calls) < 10  # nearly all from the batch
+        if policy is near:
+            assert 0 < len(calls) < len(states)  # the near ties asked one by one
+    agent = PolicyGradientAgent(pi, seed=0)
+    odd = [[0.1, 0.2, 0.3, 0.4], np.arange(4), states[0]]  # a list, ints: one by one
+    assert agent.greedy_actions(odd) == [agent.greedy_action(s) for s in odd]
+    with pytest.raises(ValueError, match="finite"):
+        agent.greedy_actions([states[0], np.array([0.0, np.nan, 0.0, 0.0])])
+
+
 # ------------------------------------------------------------------ errors
 @pytest.mark.parametrize(
     ("call", "match"),

@@ -212,3 +212,88 @@ def test_train_seeds_any_learner_and_errors():
         train_seeds(train, None, [])
     with pytest.raises(ValueError, match="must return a TrainingRun"):
         train_seeds(lambda env, seed: 1, lambda: None, [0])
+
+
+# ------------------------------------------------------------------ FastStep
+def _paired_steps(make, steps, seed=0):
+    """Step ``make()`` through its wrappers and through FastStep side by side
+    with the same random actions; every result must be identical."""
+    from rlbook.rollout import FastStep
+
+    slow, fast = make(), FastStep(make())
+    assert fast.fast
+    rng = np.random.default_rng(seed)
+    flags = []
+    o1, _ = slow.reset(seed=seed)
+    o2, _ = fast.reset(seed=seed)
+    for _ in range(steps):
+        a = int(rng.integers(2))
+        r1, r2 = slow.step(a), fast.step(a)
+        assert np.array_equal(r1[0], r2[0]) and r1[0].dtype == r2[0].dtype
+        assert r1[1:4] == r2[1:4] and r1[4] == r2[4]
+        flags.append(r1[2:4])
+        if r1[2] or r1[3]:
+            s = int(rng.integers(1000))
+            assert np.array_equal(slow.reset(seed=s)[0], fast.reset(seed=s)[0])
+    return flags
+
+
+def test_fast_step_matches_the_wrapped_env_across_truncation():
+    # a short time limit so that thousands of steps cross many truncations
+    flags = _paired_steps(lambda: gym.make("CartPole-v1", max_episode_steps=12), 5000)
+    assert sum(tr and not te for te, tr in flags) > 100  # truncations happened
+    assert sum(te for te, tr in flags) > 30  # and terminations
+
+
+def test_fast_step_truncates_as_time_limit_does_when_the_last_step_terminates():
+    from rlbook.rollout import FastStep
+
+    env = gym.make("CartPole-v1")
+    env.reset(seed=3)
+    k = 1
+    while not env.step(0)[2]:  # pushing left: the pole falls at step k
+        k += 1
+    for wrapped in (gym.make("CartPole-v1", max_episode_steps=k),):
+        fast = FastStep(gym.make("CartPole-v1", max_episode_steps=k))
+        for e in (wrapped, fast):
+            e.reset(seed=3)
+            last = [e.step(0) for _ in range(k)][-1]
+            assert last[2:4] == (True, True)  # terminated and truncated, as TimeLimit
+        assert fast.limit == k and fast.elapsed == k
+
+
+def test_fast_step_only_skips_a_plain_gym_make_stack():
+    from gymnasium.wrappers import TimeLimit
+
+    from rlbook.rollout import FastStep, fast_step
+
+    plain = gym.make("CartPole-v1")
+    step, limit = fast_step(plain)
+    assert step == plain.unwrapped.step and limit == 500
+    assert FastStep(plain.unwrapped).fast and FastStep(plain.unwrapped).limit is None
+
+    class MyLimit(TimeLimit):  # a subclass may change what step does
+        pass
+
+    others = [
+        Recorder(gym.make("CartPole-v1")),
+        gym.wrappers.TransformReward(gym.make("CartPole-v1"), lambda r: 2 * r),
+        TimeLimit(gym.make("CartPole-v1"), 10),  # two time limits
+        MyLimit(gym.make("CartPole-v1").unwrapped, 10),
+    ]
+    for env in others:
+        f = FastStep(env)
+        assert not f.fast and f.limit is None and f._step == env.step
+        assert fast_step(env) == (env.step, None)
+    # the other path truncates through the env's own wrappers: the outer limit
+    f = FastStep(others[2])
+    f.reset(seed=0)
+    assert [f.step(i % 2)[3] for i in range(10)] == [False] * 9 + [True]
+
+
+def test_fast_step_reward_wrapper_goes_through_the_stack():
+    from rlbook.rollout import FastStep
+
+    f = FastStep(gym.wrappers.TransformReward(gym.make("CartPole-v1"), lambda r: 2 * r))
+    f.reset(seed=0)
+    assert f.step(0)[1] == 2.0

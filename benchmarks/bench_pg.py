@@ -10,9 +10,12 @@ actor-critic: >= 4/5, median <= 60 s). Also:
 
 * env steps to solve beside chapter 5's DQN, read from ``data/dqn_summary.csv`` when
   that file exists;
-* where the time goes: a bare ``env.step`` loop, acting (sampling the softmax policy),
-  and the per-episode update, batched (one ``X^T [w (E - Pi)]`` product) against the
-  same gradient accumulated step by step;
+* where the time goes: a bare ``env.step`` loop (and through
+  :class:`rlbook.rollout.FastStep`, as the learners step), acting (sampling the
+  softmax policy), and the per-episode update, batched (one ``X^T [w (E - Pi)]``
+  product) against the same gradient accumulated step by step in plain numpy, as
+  one would write it by hand (and, for reference, through ``grad_log_prob``, which
+  checks its inputs on every call);
 * BLAS threads (threadpoolctl, when installed): one thread against the default on
   the update's tiny matrices.
 
@@ -46,6 +49,7 @@ from rlbook.pg import (  # noqa: E402
     PolicyGradientAgent,
     returns_to_go,
 )
+from rlbook.rollout import FastStep  # noqa: E402
 from rlbook.timing import REFERENCE_MS, calibration_ms  # noqa: E402
 
 BARS = {"reinforce": (5, 30.0), "actor_critic": (4, 60.0)}
@@ -65,8 +69,17 @@ def per_step_costs(n: int = 20_000) -> dict[str, float]:
             if term or trunc:
                 env.reset()
 
-    obs, _ = env.reset(seed=0)
+    def fast():  # the same steps past the wrappers, as the learners take them
+        f = FastStep(env)
+        f.reset(seed=0)
+        for i in range(n):
+            _, _, term, trunc, _ = f.step(i % 2)
+            if term or trunc:
+                f.reset()
+
     out = {"env.step": timeit.timeit(bare, number=1) / n * 1e6}
+    out["FastStep(env).step"] = timeit.timeit(fast, number=1) / n * 1e6
+    obs, _ = env.reset(seed=0)
     out["choose_action"] = (
         timeit.timeit(lambda: agent.choose_action(obs), number=n) / n * 1e6
     )
@@ -79,6 +92,21 @@ def per_step_costs(n: int = 20_000) -> dict[str, float]:
     batched = timeit.timeit(lambda: pi.grad_log_prob(X, acts, w), number=reps)
 
     def looped():
+        # what one writes by hand step by step: no input checks, plain numpy
+        W, b = pi.params["W"], pi.params["b"]
+        gW, gb = np.zeros_like(W), np.zeros_like(b)
+        for t in range(T):
+            z = X[t] @ W + b
+            p = np.exp(z - z.max())
+            d = -p / p.sum()
+            d[acts[t]] += 1.0
+            d *= w[t]
+            gW += np.outer(X[t], d)
+            gb += d
+        return {"W": gW, "b": gb}
+
+    def looped_checked():
+        # the same through the public method, which checks its inputs every call
         g = {k: np.zeros_like(p) for k, p in pi.params.items()}
         for t in range(T):
             gt = pi.grad_log_prob(X[t], acts[t], w[t : t + 1])
@@ -86,9 +114,16 @@ def per_step_costs(n: int = 20_000) -> dict[str, float]:
                 g[k] += gt[k]
         return g
 
-    loop = timeit.timeit(looped, number=max(1, reps // 20)) * 20
+    want = pi.grad_log_prob(X, acts, w)
+    for f in (looped, looped_checked):  # all three compute the same gradient
+        got = f()
+        assert all(np.allclose(got[k], want[k], rtol=1e-10, atol=1e-10) for k in want)
+    loops = max(1, reps // 20)
+    loop = timeit.timeit(looped, number=loops) / loops * reps
+    checked = timeit.timeit(looped_checked, number=loops) / loops * reps
     out["update (batched)"] = batched / reps / T * 1e6
     out["update (step by step)"] = loop / reps / T * 1e6
+    out["update (step by step, checked)"] = checked / reps / T * 1e6
     return out
 
 
@@ -181,7 +216,7 @@ def main() -> int:
         print(f"{s:5d}{cells}{extra}")
     print("\nper-step costs (us):")
     for k, v in per_step_costs().items():
-        print(f"  {k:24s} {v:8.2f}")
+        print(f"  {k:32s} {v:8.2f}")
     print(blas_threads())
     print(f"calibration again: {calibration_ms():.1f} ms")
     return 0

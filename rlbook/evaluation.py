@@ -45,6 +45,7 @@ from rlbook.rollout import (
     _action_checker,
     _max_steps,
     _plain_stack,
+    fast_step,
     run_episode,
 )
 
@@ -354,7 +355,10 @@ class _Lockstep:
         self.agent, self.seeds = agent, seeds
         self.limit = _max_steps(env, max_steps)
         self.check = _action_checker(env)
-        self.envs = [FastStep(_lane_copy(env)) for _ in range(min(len(seeds), LANES))]
+        self.envs = [_lane_copy(env) for _ in range(min(len(seeds), LANES))]
+        # each lane's base step and TimeLimit (an episode's steps count from 0
+        # at its reset, so its length is the TimeLimit's count)
+        self.steps = [fast_step(e) for e in self.envs]
         self.free = list(range(len(self.envs)))[::-1]
         self.running: dict[int, list] = {}  # lane -> [episode, obs, return, t]
         self.done: dict[int, Any] = {}  # episode -> (return, length) or error
@@ -406,16 +410,17 @@ class _Lockstep:
         for j, lane in enumerate(lanes):
             ep = self.running[lane]
             i, s, total, t = ep
+            step, time_limit = self.steps[lane]
             try:
                 a = self.agent.greedy_action(s) if actions is None else actions[j]
-                s, r, terminated, truncated, _ = self.envs[lane].step(
-                    self.check(a, s, t)
-                )
+                s, r, terminated, truncated, _ = step(self.check(a, s, t))
                 total += float(r)
                 t += 1
             except Exception as err:
                 self._end(lane, i, err)
                 continue
+            if time_limit is not None and t >= time_limit:
+                truncated = True  # as TimeLimit: the episode ends here
             if terminated or truncated or t >= self.limit:
                 self._end(lane, i, (float(total), t))
             else:

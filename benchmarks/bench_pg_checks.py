@@ -44,15 +44,16 @@ import gymnasium as gym
 import pandas as pd
 import rlbook.pg as pg
 
-spent = [0.0]
+spent = [0.0, 0.0]
 inner = pg.solved_check
 
 def timed(*args, **kwargs):
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     try:
         return inner(*args, **kwargs)
     finally:
         spent[0] += time.perf_counter() - start
+        spent[1] += time.process_time() - cpu
 
 pg.solved_check = timed
 train, seed = getattr(pg, sys.argv[1]), int(sys.argv[2])
@@ -64,7 +65,7 @@ h = run.history.drop(columns="time_s")
 raw = pd.util.hash_pandas_object(h, index=True).values.tobytes()
 raw += repr(sorted(run.history.attrs.items())).encode()
 print(json.dumps({
-    "wall_s": wall, "cpu_s": cpu, "check_s": spent[0],
+    "wall_s": wall, "cpu_s": cpu, "check_s": spent[0], "check_cpu_s": spent[1],
     "env_steps": int(run.history.attrs["env_steps"]),
     "eval_steps": int(run.history.attrs["eval_steps"]),
     "digest": hashlib.sha256(raw).hexdigest()[:16],
@@ -99,7 +100,7 @@ def main() -> int:
     seeds, variants = parse_seeds(args.seeds), args.variants.split(",")
     print(f"calibration: sum(range(1000000)) = {calibration_ms():.1f} ms")
     print(
-        "variant       seed  code    wall_s   cpu_s  check_s  share  env_steps"
+        "variant       seed  code    wall_s   cpu_s  check_s  cpu share  env_steps"
         "  eval_steps"
     )
     rows, k = [], 0
@@ -114,7 +115,7 @@ def main() -> int:
                     print(
                         f"{variant:13s} {seed:4d}  {tag:6s} {r['wall_s']:7.2f} "
                         f"{r['cpu_s']:7.2f} {r['check_s']:8.2f} "
-                        f"{r['check_s'] / r['wall_s']:6.1%} "
+                        f"{r['check_cpu_s'] / r['cpu_s']:6.1%} "
                         f"{r['env_steps']:10d} {r['eval_steps']:11d}",
                         flush=True,
                     )
@@ -137,12 +138,14 @@ def main() -> int:
                 statistics.median(r["wall_s"] for r in mine),
                 statistics.median(r["cpu_s"] for r in mine),
                 sum(r["check_s"] for r in mine) / sum(r["wall_s"] for r in mine),
+                sum(r["check_cpu_s"] for r in mine) / sum(r["cpu_s"] for r in mine),
             )
-        (b, b_cpu, b_share), (a, a_cpu, a_share) = med["before"], med["after"]
+        (b, b_cpu, b_sh, b_csh), (a, a_cpu, a_sh, a_csh) = med["before"], med["after"]
         print(
             f"{variant}: median wall {b:.2f} s -> {a:.2f} s (x{b / a:.2f}), CPU "
             f"{b_cpu:.2f} s -> {a_cpu:.2f} s (x{b_cpu / a_cpu:.2f}); the checks' "
-            f"share of the wall time {b_share:.0%} -> {a_share:.0%}"
+            f"share of the wall time {b_sh:.0%} -> {a_sh:.0%}, of the CPU time "
+            f"{b_csh:.0%} -> {a_csh:.0%}"
         )
     print(f"calibration again: {calibration_ms():.1f} ms")
     return 0 if same else 1

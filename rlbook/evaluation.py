@@ -296,8 +296,9 @@ def _play_episodes(
     One after another on ``env`` (with :class:`rlbook.rollout.FastStep`), or in
     lockstep (:class:`_Lockstep`) when that cannot change anything: the agent
     decides a batch with ``greedy_actions`` and the env is a plain ``gym.make``
-    stack around one of Gymnasium's own environments without rendering, whose
-    episode from ``reset(seed=s)`` depends on ``s`` only."""
+    stack around one of Gymnasium's classic-control or toy-text environments
+    without rendering, whose episode from ``reset(seed=s)`` depends on ``s``
+    only."""
     if _lockstep_ok(agent, env):
         return _Lockstep(agent, env, seeds, max_steps).play(give_up)
     stepper = FastStep(env)
@@ -320,8 +321,14 @@ def _lockstep_ok(agent: Any, env: Any) -> bool:
     if _plain_stack(env) is None:
         return False
     base = env.unwrapped
-    known = type(base).__module__.startswith("gymnasium.envs.")
+    module = type(base).__module__
+    known = module.startswith(_KNOWN_ENVS)
     return known and getattr(base, "render_mode", None) is None
+
+
+#: where the environments live whose episode from ``reset(seed=s)`` depends on
+#: ``s`` only and whose copies are cheap: Gymnasium's classic-control and toy-text
+_KNOWN_ENVS = ("gymnasium.envs.classic_control.", "gymnasium.envs.toy_text.")
 
 
 def _lane_copy(env: Any) -> Any:

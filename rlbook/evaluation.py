@@ -412,6 +412,8 @@ class _Lockstep:
         states = [self.running[k][1] for k in lanes]
         try:
             actions = self.agent.greedy_actions(states)
+            if len(actions) != len(states):
+                actions = None
         except Exception:  # each state then asks greedy_action (errors in turn)
             actions = None
         for j, lane in enumerate(lanes):

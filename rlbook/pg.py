@@ -485,7 +485,9 @@ class PolicyGradientAgent:
 
     ``choose_action(state)`` samples from :math:`\\pi(\\cdot \\mid s)` with the agent's
     generator; ``greedy_action(state)`` returns the most probable action (ties to
-    the lowest index) and draws nothing, so evaluating never changes training.
+    the lowest index) and draws nothing, so evaluating never changes training;
+    ``greedy_actions(states)`` answers a batch exactly as ``greedy_action`` would
+    (the lockstep evaluation of :mod:`rlbook.evaluation` uses it).
 
     Parameters
     ----------
@@ -903,6 +905,9 @@ def train_reinforce(
     ----------
     env : gymnasium.Env
         A 1-D Box observation space and a Discrete action space (CartPole-v1).
+        A plain ``gym.make`` stack is stepped past its wrappers
+        (:class:`rlbook.rollout.FastStep`: the same steps and time limit; its
+        ``TimeLimit`` counter does not move, so reset it before stepping it).
     config : ReinforceConfig, optional
         Default: ``ReinforceConfig()``, the tuned settings.
     seed : int

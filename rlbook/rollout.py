@@ -233,8 +233,7 @@ class FastStep:
 
     def __init__(self, env: Any) -> None:
         self.env = env
-        stack = _plain_stack(env)
-        self.fast = stack is not None
+        self.fast = _plain_stack(env) is not None
         self._step, self.limit = fast_step(env)
         self.elapsed = 0
 
@@ -256,10 +255,9 @@ class FastStep:
     def step(self, action: Any) -> tuple:
         """``(obs, reward, terminated, truncated, info)``, as ``env.step(action)``."""
         obs, reward, terminated, truncated, info = self._step(action)
-        if self.limit is not None:
-            self.elapsed += 1
-            if self.elapsed >= self.limit:
-                truncated = True
+        self.elapsed += 1
+        if self.limit is not None and self.elapsed >= self.limit:
+            truncated = True
         return obs, reward, terminated, truncated, info
 
 

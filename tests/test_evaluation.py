@@ -258,10 +258,15 @@ def _agents():
     out.append(PolicyGradientAgent(pi, seed=0))
     mlp = MLPSoftmaxPolicy(4, 2, hidden=(8,), rng=np.random.default_rng(1))
     out.append(PolicyGradientAgent(mlp, seed=0))
+
+    class OneByOne:  # no batch: one episode after another, past the wrappers
+        greedy_action = out[1].greedy_action
+
+    out.append(OneByOne())
     return out
 
 
-@pytest.mark.parametrize("k", range(7))
+@pytest.mark.parametrize("k", range(8))
 def test_lockstep_evaluation_is_the_sequential_protocol(k):
     from rlbook.evaluation import solved_check
 

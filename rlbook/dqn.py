@@ -47,7 +47,7 @@ from rlbook._validate import (
 )
 from rlbook.evaluation import SOLVED_EPISODES, check_seeds, return_bound, solved_check
 from rlbook.exploration import LinearSchedule, UniformStream, select_epsilon_greedy
-from rlbook.nn import MLP, Adam, clip_grad_norm, huber_loss, mse_loss
+from rlbook.nn import MLP, Adam, _clip_norm, _huber, _mse, huber_loss, mse_loss
 from rlbook.rollout import TrainingRun, make_history
 
 __all__ = [
@@ -380,10 +380,12 @@ class DQNAgent:
         self.q_target = self.q.copy() if config.target_network else self.q
         self.optimizer = Adam(self.q.params, lr=config.lr)
         self._grad = np.zeros_like(self.q.flat)
+        self._dq = np.zeros((0, self.n_actions), dtype=self.dtype)  # see fit
         self.epsilon_schedule = LinearSchedule(
             config.epsilon_start, config.epsilon_end, config.epsilon_decay_steps
         )
         self._loss = huber_loss if config.loss == "huber" else mse_loss
+        self._loss_args = (config.huber_delta,) if config.loss == "huber" else ()
         self.steps = 0
         self.eval_steps = 0
 
@@ -443,17 +445,34 @@ class DQNAgent:
         """
         obs, action, target = self._check_batch(obs, action, target)
         q, cache = self.q._forward(obs)  # obs checked just above
-        rows = np.arange(len(action))
-        loss, dq_sa = self._loss(q[rows, action], target)
-        dq = np.zeros_like(q)
-        dq[rows, action] = dq_sa
-        self.q.backward(dq, cache, out=self._grad)  # every gradient, one vector
+        flat = action + self.n_actions * np.arange(len(action))  # q[rows, action]
+        pred = q.reshape(-1)[flat]
+        loss, dq_sa = self._loss_and_grad(pred, target)
+        dq = self._dq
+        if dq.shape != q.shape:
+            dq = self._dq = np.zeros_like(q)
+        dq.fill(0)
+        dq.reshape(-1)[flat] = dq_sa
+        # every gradient into one vector; nothing needs dL/dobs
+        self.q.backward(dq, cache, out=self._grad, input_grad=False)
         if self.config.max_grad_norm is None:
             self.optimizer.step(self._grad)  # checks the gradient is finite
-        else:  # the norm is computed anyway: clip_grad_norm rejects a NaN or inf
-            clip_grad_norm(self._grad, self.config.max_grad_norm)
+        else:  # the norm is computed anyway: it rejects a NaN or inf
+            _clip_norm([self._grad], self.config.max_grad_norm)
             self.optimizer._step_flat(self._grad)
         return loss
+
+    def _loss_and_grad(self, pred: np.ndarray, target: np.ndarray) -> tuple:
+        """``self._loss(pred, target)`` for a checked target: the same arithmetic
+        without the input checks; a loss that is not finite goes through the
+        checked function, which names a NaN or infinite ``pred``."""
+        if self.config.loss == "huber":
+            loss, d = _huber(pred - target, self.config.huber_delta)
+        else:
+            loss, d = _mse(pred - target)
+        if not math.isfinite(loss):
+            loss, d = self._loss(pred, target, *self._loss_args)
+        return loss, d
 
     def _check_batch(self, obs: Any, action: Any, target: Any) -> tuple:
         """:meth:`fit`'s arguments checked, one ``isfinite`` pass each: obs a

@@ -216,8 +216,11 @@ class Linear:
         return self._forward(x)
 
     def _forward(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`forward` on an input already checked (inside an MLP)."""
-        return x @ self.W + self.b, x
+        """:meth:`forward` on an input already checked (inside an MLP); the bias is
+        added in place to the product (the same sum, one array fewer)."""
+        out = x @ self.W
+        out += self.b
+        return out, x
 
     def backward(
         self,
@@ -235,11 +238,24 @@ class Linear:
         """
         x = cache
         dout = _check_same_shape(dout, (x.shape[0], self.n_out), self.name, "dout")
+        return self._backward(dout, x, out)
+
+    def _backward(
+        self,
+        dout: np.ndarray,
+        x: np.ndarray,
+        out: Mapping[str, np.ndarray] | None = None,
+        input_grad: bool = True,
+    ) -> tuple[np.ndarray | None, dict[str, np.ndarray]]:
+        """:meth:`backward` on a ``dout`` of the right shape (inside an MLP);
+        ``input_grad=False`` skips ``dL/dx`` (returns None in its place)."""
         if out is None:
-            return dout @ self.W.T, {"W": x.T @ dout, "b": dout.sum(axis=0)}
-        np.matmul(x.T, dout, out=out["W"])
-        np.sum(dout, axis=0, out=out["b"])
-        return dout @ self.W.T, {"W": out["W"], "b": out["b"]}
+            grads = {"W": x.T @ dout, "b": dout.sum(axis=0)}
+        else:
+            np.matmul(x.T, dout, out=out["W"])
+            dout.sum(axis=0, out=out["b"])
+            grads = {"W": out["W"], "b": out["b"]}
+        return (dout @ self.W.T if input_grad else None), grads
 
 
 class ReLU:
@@ -393,6 +409,7 @@ class MLP:
         layers' ``W`` and ``b`` views of it, so an optimiser, a target update or a
         norm touches all parameters in one numpy operation."""
         self._linear = self.layers[::2]
+        self._views_of: tuple[np.ndarray, list] | None = None  # see _grad_views
         act = MLP._relu if self.activation == "relu" else np.tanh
         self._hidden_act = [act] * (len(self._linear) - 1) + [None]
         total = sum(lin.W.size + lin.b.size for lin in self._linear)
@@ -428,13 +445,24 @@ class MLP:
         (the hidden activations need no second check)."""
         caches = []
         for layer in self.layers:
-            x, c = layer._forward(x) if isinstance(layer, Linear) else layer.forward(x)
+            if isinstance(layer, Linear):
+                x, c = layer._forward(x)
+            elif isinstance(layer, ReLU):  # ReLU.forward, in place: x is the
+                c = x > 0  # previous Linear's own output, which nothing else holds
+                np.multiply(x, c, out=x)
+            else:
+                x, c = layer.forward(x)
             caches.append(c)
         return x, caches
 
     def backward(
-        self, dout: Any, cache: list, out: np.ndarray | None = None
-    ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        self,
+        dout: Any,
+        cache: list,
+        out: np.ndarray | None = None,
+        *,
+        input_grad: bool = True,
+    ) -> tuple[np.ndarray | None, dict[str, np.ndarray]]:
         """Backpropagate ``dout = dL/d(output)`` through the layers in reverse;
         returns ``dL/dx`` and the gradients keyed like :attr:`params`.
 
@@ -442,27 +470,53 @@ class MLP:
         into (the returned gradients are then views of it, laid out like the
         parameters, so ``Adam.step(out)`` and ``clip_grad_norm(out, ...)`` work on
         it in one piece).
+
+        ``input_grad=False`` skips ``dL/dx`` (the first layer's ``dout W1^T``, which
+        training never uses) and returns None in its place.
+
+        The layers' own ``backward`` run in order, with ``dout``'s shape checked
+        once here rather than by every layer, and each ReLU's ``dout * mask``
+        written in place into the ``dout`` the layer above just made.
         """
-        views = None
-        if out is not None:
-            if not isinstance(out, np.ndarray) or out.shape != self.flat.shape:
-                raise ValueError(
-                    f"MLP.backward: out must be an array of shape {self.flat.shape} "
-                    "(like net.flat)"
-                )
-            views = _views_like(self.params, out)
+        if not isinstance(cache, list) or len(cache) != len(self.layers):
+            raise ValueError(
+                "MLP.backward: cache must be the list of layer caches that "
+                f"forward returned ({len(self.layers)} of them)"
+            )
+        views = self._grad_views(out) if out is not None else None
+        last = self._linear[-1]
+        dout = _check_same_shape(
+            dout, (cache[-1].shape[0], last.n_out), last.name, "dout"
+        )
         grads: dict[str, np.ndarray] = {}
         k = len(self._linear)
-        for layer, c in zip(reversed(self.layers), reversed(cache), strict=True):
-            if views is not None and layer.params:
-                target = {"W": views[f"W{k}"], "b": views[f"b{k}"]}
-                dout, g = layer.backward(dout, c, out=target)
-            else:
-                dout, g = layer.backward(dout, c)
-            if g:
+        for i in range(len(self.layers) - 1, -1, -1):
+            layer, c = self.layers[i], cache[i]
+            if isinstance(layer, Linear):
+                target = None if views is None else views[k - 1]
+                dout, g = layer._backward(dout, c, target, input_grad or i > 0)
                 grads[f"W{k}"], grads[f"b{k}"] = g["W"], g["b"]
                 k -= 1
+            elif isinstance(layer, ReLU):
+                np.multiply(dout, c, out=dout)  # dout is the Linear's fresh dx
+            else:
+                dout, _ = layer.backward(dout, c)
         return dout, {k: grads[k] for k in self.params}
+
+    def _grad_views(self, out: Any) -> list[dict[str, np.ndarray]]:
+        """Per Linear layer, ``{"W": ..., "b": ...}`` views of the gradient vector
+        ``out`` (built once per vector: training passes the same one every step)."""
+        if self._views_of is not None and self._views_of[0] is out:
+            return self._views_of[1]
+        if not isinstance(out, np.ndarray) or out.shape != self.flat.shape:
+            raise ValueError(
+                f"MLP.backward: out must be an array of shape {self.flat.shape} "
+                "(like net.flat)"
+            )
+        v = _views_like(self.params, out)
+        views = [{"W": v[f"W{k}"], "b": v[f"b{k}"]} for k in range(1, len(v) // 2 + 1)]
+        self._views_of = (out, views)
+        return views
 
     def predict(self, x: Any) -> np.ndarray:
         """The forward pass without a cache (for acting and for target values).
@@ -856,8 +910,14 @@ def mse_loss(pred: Any, target: Any) -> tuple[float, np.ndarray]:
     (5.0, [1.0, 3.0])
     """
     pred, target = _check_pair(pred, target, "mse_loss")
-    diff = pred - target
-    return float(np.mean(diff * diff)), diff * (2.0 / diff.size)
+    return _scalar_or_array(_mse, pred - target)
+
+
+def _mse(diff: np.ndarray) -> tuple[float, np.ndarray]:
+    """:func:`mse_loss` from ``diff = pred - target``, which becomes ``dL/dpred``."""
+    loss = float(np.mean(diff * diff))
+    diff *= 2.0 / diff.size
+    return loss, diff
 
 
 def huber_loss(pred: Any, target: Any, delta: float = 1.0) -> tuple[float, np.ndarray]:
@@ -877,11 +937,29 @@ def huber_loss(pred: Any, target: Any, delta: float = 1.0) -> tuple[float, np.nd
     """
     pred, target = _check_pair(pred, target, "huber_loss")
     delta = _check_positive(delta, "delta", "huber_loss")
-    diff = pred - target
+    return _scalar_or_array(_huber, pred - target, delta)
+
+
+def _scalar_or_array(loss: Callable, diff: Any, *args: Any) -> tuple[float, Any]:
+    """``loss(diff, *args)``, a 0-d ``pred`` (a numpy scalar ``diff``) included."""
+    if isinstance(diff, np.ndarray):
+        return loss(diff, *args)
+    value, d = loss(np.array([diff]), *args)
+    return value, d[0]
+
+
+def _huber(diff: np.ndarray, delta: float) -> tuple[float, np.ndarray]:
+    """:func:`huber_loss` from ``diff = pred - target`` (unchecked), which is
+    overwritten with ``dL/dpred``; two temporary arrays in all."""
     a = np.abs(diff)
     quad = np.minimum(a, delta)
-    loss = np.mean(quad * (a - 0.5 * quad))  # = d^2/2 inside, delta(|d|-delta/2) out
-    return float(loss), np.clip(diff, -delta, delta) / diff.size
+    a -= 0.5 * quad
+    a *= quad  # quad (|d| - quad / 2) = d^2/2 inside, delta(|d|-delta/2) out
+    loss = float(a.mean())
+    np.maximum(diff, -delta, out=diff)  # clip(d, -delta, delta)
+    np.minimum(diff, delta, out=diff)
+    diff /= diff.size
+    return loss, diff
 
 
 def clip_grad_norm(
@@ -909,7 +987,12 @@ def clip_grad_norm(
     if any(g.dtype.kind != "f" for g in arrays):
         raise ValueError("clip_grad_norm: grads must be float arrays (scaled in place)")
     max_norm = _check_positive(max_norm, "max_norm", "clip_grad_norm")
-    norm = float(np.sqrt(sum(float(np.vdot(g, g)) for g in arrays)))
+    return _clip_norm(arrays, max_norm)
+
+
+def _clip_norm(arrays: Sequence[np.ndarray], max_norm: float) -> float:
+    """:func:`clip_grad_norm` on float arrays and a checked ``max_norm``."""
+    norm = math.sqrt(sum(float(np.vdot(g, g)) for g in arrays))
     if not math.isfinite(norm):  # a NaN or inf entry (or an overflowing square)
         for g in arrays:
             _check_finite(g, "grads", "clip_grad_norm")

@@ -21,6 +21,7 @@ from rlbook.dqn import (
     train_dqn,
 )
 from rlbook.evaluation import CHECK_SEED, RUN_COLUMNS, check_seeds
+from rlbook.nn import Adam, clip_grad_norm, huber_loss, mse_loss
 
 
 class ConstantEnv(gym.Env):
@@ -200,6 +201,67 @@ def test_fit_moves_only_towards_the_chosen_action():
     q = agent.q_values([1.0, 0.0])
     assert abs(q[1] - 3.0) < 0.05
     assert agent.greedy_action([1.0, 0.0]) == 1
+
+
+def _plain_fit(net, opt, cfg, obs, action, target):
+    """One update written with the public, checked functions only: forward, the
+    loss on Q(s, a), a dL/dQ of zeros with the chosen entries set, backward into
+    a dict, the gradient gathered into one vector, clip, Adam."""
+    q, cache = net.forward(obs)
+    rows = np.arange(len(action))
+    if cfg.loss == "huber":
+        loss, dq_sa = huber_loss(q[rows, action], target, cfg.huber_delta)
+    else:
+        loss, dq_sa = mse_loss(q[rows, action], target)
+    dq = np.zeros_like(q)
+    dq[rows, action] = dq_sa
+    _, grads = net.backward(dq, cache)
+    g = np.concatenate([grads[k].ravel() for k in net.params])
+    if cfg.max_grad_norm is not None:
+        clip_grad_norm(g, cfg.max_grad_norm)
+    opt.step(g)
+    return loss
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"dtype": "float32", "hidden": (64, 64)},
+        {"dtype": "float32", "huber_delta": 0.3, "max_grad_norm": 0.05},
+        {"dtype": "float64", "loss": "mse", "max_grad_norm": None},
+        {"dtype": "float32", "loss": "mse", "max_grad_norm": 0.1},
+    ],
+)
+def test_fit_equals_the_plain_update_bit_for_bit(kw):
+    agent = make_agent(**kw)
+    net = agent.q.copy()
+    opt = Adam(net.params, lr=agent.config.lr)
+    data = np.random.default_rng(4)
+    for n in (32, 32, 7, 32):  # a new batch size midway
+        obs = data.normal(size=(n, 2)).astype(agent.dtype)
+        action = data.integers(0, 3, size=n)
+        target = (3 * data.normal(size=n)).astype(agent.dtype)
+        loss = agent.fit(obs, action, target)
+        assert loss == _plain_fit(net, opt, agent.config, obs, action, target)
+        assert np.array_equal(agent.q.flat, net.flat)
+    assert np.array_equal(agent.optimizer._v, opt._v)
+
+
+def test_huber_delta_shapes_the_gradient():
+    x, a, y = np.zeros((4, 2)), np.zeros(4, dtype=int), np.full(4, 5.0)
+    small, one = make_agent(huber_delta=0.1), make_agent()
+    assert small.fit(x, a, y) < one.fit(x, a, y)  # linear beyond 0.1: 5 - 0.05
+
+
+def test_fit_names_a_prediction_that_is_not_finite():
+    agent = make_agent()
+    agent.q.params["b2"][0] = np.inf
+    with pytest.raises(ValueError, match="huber_loss: pred"):
+        agent.fit(np.zeros((4, 2)), np.zeros(4, dtype=int), np.ones(4))
+    agent = make_agent(loss="mse")
+    agent.q.params["b2"][0] = np.nan
+    with pytest.raises(ValueError, match="mse_loss: pred"):
+        agent.fit(np.zeros((4, 2)), np.zeros(4, dtype=int), np.ones(4))
 
 
 def test_epsilon_follows_the_schedule_per_step():

@@ -498,3 +498,103 @@ def test_gradient_vector_errors():
         net.backward(np.zeros((2, 2)), cache, out=np.zeros(3))
     with pytest.raises(ValueError, match="a gradient vector needs parameters"):
         Adam({"w": np.zeros(3)}).step(np.zeros(3))
+
+
+# ------------------------------------------------- fast paths against plain code
+
+
+def _plain_forward(net, x):
+    """The network run as a student reads it: each layer's public forward."""
+    caches = []
+    for layer in net.layers:
+        x, c = layer.forward(x)
+        caches.append(c)
+    return x, caches
+
+
+def _plain_backward(net, dout, caches):
+    """Each layer's public backward in reverse, gradients keyed W1, b1, ..."""
+    grads, k = {}, len(net.layers) // 2 + 1
+    for layer, c in zip(reversed(net.layers), reversed(caches), strict=True):
+        dout, g = layer.backward(dout, c)
+        if g:
+            grads[f"W{k}"], grads[f"b{k}"] = g["W"], g["b"]
+            k -= 1
+    return dout, grads
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("activation", ["relu", "tanh"])
+@pytest.mark.parametrize("sizes", [[3, 2], [4, 6, 5, 3]])
+def test_mlp_passes_equal_the_layers_own_passes_bit_for_bit(dtype, activation, sizes):
+    net = MLP(sizes, rng=rng(20), activation=activation, dtype=dtype)
+    net.flat[:] = rng(21).normal(size=net.flat.size)  # nonzero biases too
+    x = rng(22).normal(size=(9, sizes[0])).astype(dtype)
+    d = rng(23).normal(size=(9, sizes[-1])).astype(dtype)
+    out, cache = net.forward(x)
+    plain_out, plain_cache = _plain_forward(net, x)
+    assert np.array_equal(out, plain_out)
+    assert all(np.array_equal(a, b) for a, b in zip(cache, plain_cache, strict=True))
+    assert np.array_equal(net.predict(x), out)
+    plain_dx, plain = _plain_backward(net, d, plain_cache)
+    d_before = d.copy()
+    dx, grads = net.backward(d, cache)
+    assert np.array_equal(dx, plain_dx)
+    assert all(np.array_equal(grads[k], plain[k]) for k in net.params)
+    g = np.full_like(net.flat, np.nan)
+    none, views = net.backward(d, cache, out=g, input_grad=False)
+    assert none is None
+    assert np.array_equal(g, np.concatenate([plain[k].ravel() for k in net.params]))
+    assert np.array_equal(d, d_before)  # dout is read, never written
+    assert np.array_equal(x, rng(22).normal(size=(9, sizes[0])).astype(dtype))
+
+
+def test_gradient_views_are_built_once_per_vector():
+    net = MLP([3, 5, 2], rng=rng(0))
+    x, d = rng(1).normal(size=(4, 3)), rng(2).normal(size=(4, 2))
+    _, cache = net.forward(x)
+    g1, g2 = np.empty_like(net.flat), np.empty_like(net.flat)
+    _, v1 = net.backward(d, cache, out=g1)
+    _, v1b = net.backward(2 * d, cache, out=g1)
+    assert all(v1[k] is v1b[k] for k in v1)  # the same views, refilled
+    _, v2 = net.backward(d, cache, out=g2)
+    assert all(np.shares_memory(v2[k], g2) for k in v2)
+    np.testing.assert_array_equal(g1, 2 * g2)
+    twin = net.copy()  # a copy builds views of its own vectors
+    _, vt = twin.backward(d, twin.forward(x)[1], out=g1)
+    assert all(np.shares_memory(vt[k], g1) for k in vt)
+    np.testing.assert_array_equal(g1, g2)
+
+
+def test_backward_rejects_a_cache_that_is_not_the_networks():
+    net = MLP([3, 5, 2], rng=rng(0))
+    out, cache = net.forward(np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="cache must be the list of layer caches"):
+        net.backward(np.zeros((2, 2)), cache[:-1])
+
+
+def _plain_huber(pred, target, delta=1.0):
+    """The textbook formula, written out on fresh arrays."""
+    d = pred - target
+    a = np.abs(d)
+    quad = np.minimum(a, delta)
+    loss = np.mean(quad * (a - 0.5 * quad))
+    return float(loss), np.clip(d, -delta, delta) / d.size
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("delta", [1.0, 0.3])
+def test_losses_equal_the_plain_formulas_bit_for_bit(dtype, delta):
+    for seed in range(20):
+        pred = (rng(seed).normal(size=64) * 3).astype(dtype)
+        target = rng(seed + 100).normal(size=64).astype(dtype)
+        loss, d = huber_loss(pred, target, delta)
+        want, want_d = _plain_huber(pred, target, delta)
+        assert loss == want and d.dtype == want_d.dtype
+        assert np.array_equal(d, want_d)
+        diff = pred - target
+        loss, d = mse_loss(pred, target)
+        assert loss == float(np.mean(diff * diff))
+        assert np.array_equal(d, diff * (2.0 / diff.size))
+    loss, d = huber_loss(np.float64(3.0), np.float64(0.0))  # 0-d inputs
+    assert (loss, d) == (2.5, 1.0) and np.ndim(d) == 0

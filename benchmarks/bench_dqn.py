@@ -25,18 +25,32 @@ medians, their ratio, the forward + backward + Adam part alone, one 64x64 matmul
 and the calibration before and after. Both sides start from the same weights and
 draw the same batches, so it also checks they end with bit-identical weights.
 
+``--against DIR`` times ``train_dqn`` (``DQNConfig()``) of this checkout against
+that of another checkout of rlbook in ``DIR`` (a worktree of an earlier commit,
+say), each seed in a fresh subprocess with ``PYTHONPATH`` set to the checkout, the
+two interleaved (the order alternates per seed), and prints the wall times per
+seed, their ratio, and whether both runs gave bit-identical histories and final
+weights.
+
 Run from the repository root::
 
     python benchmarks/bench_dqn.py [--seeds 0-4] [--threads 1] [--peer sb3]
     python benchmarks/bench_dqn.py --micro [--reps 400]
+    python benchmarks/bench_dqn.py --against ../other-checkout [--seeds 0-2]
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
+import json
 import math
+import os
 import statistics
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -154,10 +168,18 @@ def main() -> None:
     )
     p.add_argument("--peer", choices=["sb3"], default=None)
     p.add_argument("--micro", action="store_true", help="time one DQN update")
+    p.add_argument("--against", default=None, help="another rlbook checkout")
+    p.add_argument("--one", type=int, default=None, help=argparse.SUPPRESS)
     p.add_argument("--reps", type=int, default=400, help="--micro: repetitions")
     args = p.parse_args()
     if args.micro:
         micro(args.reps)
+        return
+    if args.one is not None:  # the subprocess of --against
+        print(json.dumps(one_run(args.one)))
+        return
+    if args.against is not None:
+        against(Path(args.against), parse_seeds(args.seeds))
         return
     seeds = parse_seeds(args.seeds)
 
@@ -458,6 +480,62 @@ def micro(reps: int, inner: int = 10) -> None:
     print(f"full step, rlbook / bare: {full:.2f}x")
     print(f"forward + backward + Adam, rlbook / bare: {part:.2f}x")
     print(f"after {reps * inner} updates rlbook and bare weights bit-identical: {same}")
+    print(f"after: {calibration_line()}")
+
+
+# --------------------------------------------------------------------------- against
+
+
+def one_run(seed: int) -> dict:
+    """train_dqn(DQNConfig()) on one seed: wall time and a digest of the result."""
+    start = time.perf_counter()
+    run = train_dqn(gym.make("CartPole-v1"), DQNConfig(), seed=seed)
+    wall = time.perf_counter() - start
+    h, agent = run.history, run.agent
+    digest = hashlib.sha256(h.to_numpy(dtype=float).tobytes())
+    for a in (
+        agent.q.flat,
+        agent.q_target.flat,
+        agent.optimizer._m,
+        agent.optimizer._v,
+    ):
+        digest.update(a.tobytes())
+    attrs = {k: v for k, v in h.attrs.items() if k != "wall_s"}
+    digest.update(repr(sorted(attrs.items())).encode())
+    return dict(wall=wall, steps=int(h.attrs["env_steps"]), digest=digest.hexdigest())
+
+
+def _run_in(checkout: Path, seed: int) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(checkout.resolve()))
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--one", str(seed)]
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def against(other: Path, seeds: list[int]) -> None:
+    """Wall time per seed, this checkout against ``other``, interleaved."""
+    here = Path(__file__).resolve().parent.parent
+    if not (other / "rlbook" / "__init__.py").is_file():
+        raise SystemExit(f"--against: {other} holds no rlbook package")
+    print(f"before: {calibration_line()}")
+    rows = []
+    for i, seed in enumerate(seeds):
+        pair = [("other", other), ("this", here)]
+        order = pair if i % 2 == 0 else pair[::-1]  # neither always first
+        res = {name: _run_in(path, seed) for name, path in order}
+        rows.append((seed, res["other"], res["this"]))
+    print("\ntrain_dqn(DQNConfig()) on CartPole-v1, wall s per seed (subprocesses)")
+    print(
+        f"{'seed':>4} {'other':>7} {'this':>7} {'ratio':>6} {'env steps':>9} identical"
+    )
+    for seed, a, b in rows:
+        same = a["digest"] == b["digest"] and a["steps"] == b["steps"]
+        print(
+            f"{seed:>4} {a['wall']:7.1f} {b['wall']:7.1f} {b['wall'] / a['wall']:6.2f} "
+            f"{b['steps']:9d} {same}"
+        )
+    total = sum(b["wall"] for _, _, b in rows) / sum(a["wall"] for _, a, _ in rows)
+    print(f"total this / other: {total:.2f}")
     print(f"after: {calibration_line()}")
 
 

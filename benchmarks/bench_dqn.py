@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import inspect
 import json
 import math
 import os
@@ -418,6 +419,9 @@ def micro(reps: int, inner: int = 10) -> None:
     net = agent.q.copy()
     opt = Adam(net.params, lr=agent.config.lr)
     g = np.zeros_like(net.flat)
+    # what fit asks for, where the version has it: no dL/dx of the first layer
+    skip_dx = "input_grad" in inspect.signature(net.backward).parameters
+    kw = {"input_grad": False} if skip_dx else {}
     bare_fba = BareDQN(agent, buffer, 0)
     bare_fba.S[...] = obs
     a = np.random.default_rng(6).standard_normal((64, 64)).astype(np.float32)
@@ -434,7 +438,7 @@ def micro(reps: int, inner: int = 10) -> None:
     def t_fba_rlbook():
         for _ in range(inner):
             _, cache = net.forward(obs)
-            net.backward(dq, cache, out=g)
+            net.backward(dq, cache, out=g, **kw)
             opt.step(g)
 
     def t_fba_bare():
@@ -479,6 +483,7 @@ def micro(reps: int, inner: int = 10) -> None:
     )
     print(f"full step, rlbook / bare: {full:.2f}x")
     print(f"forward + backward + Adam, rlbook / bare: {part:.2f}x")
+    print(f"rlbook backward skips the first layer's dL/dx: {skip_dx}")
     print(f"after {reps * inner} updates rlbook and bare weights bit-identical: {same}")
     print(f"after: {calibration_line()}")
 
@@ -488,9 +493,9 @@ def micro(reps: int, inner: int = 10) -> None:
 
 def one_run(seed: int) -> dict:
     """train_dqn(DQNConfig()) on one seed: wall time and a digest of the result."""
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     run = train_dqn(gym.make("CartPole-v1"), DQNConfig(), seed=seed)
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     h, agent = run.history, run.agent
     digest = hashlib.sha256(h.to_numpy(dtype=float).tobytes())
     for a in (
@@ -502,7 +507,8 @@ def one_run(seed: int) -> dict:
         digest.update(a.tobytes())
     attrs = {k: v for k, v in h.attrs.items() if k != "wall_s"}
     digest.update(repr(sorted(attrs.items())).encode())
-    return dict(wall=wall, steps=int(h.attrs["env_steps"]), digest=digest.hexdigest())
+    steps = int(h.attrs["env_steps"])
+    return dict(wall=wall, cpu=cpu, steps=steps, digest=digest.hexdigest())
 
 
 def _run_in(checkout: Path, seed: int) -> dict:
@@ -524,18 +530,21 @@ def against(other: Path, seeds: list[int]) -> None:
         order = pair if i % 2 == 0 else pair[::-1]  # neither always first
         res = {name: _run_in(path, seed) for name, path in order}
         rows.append((seed, res["other"], res["this"]))
-    print("\ntrain_dqn(DQNConfig()) on CartPole-v1, wall s per seed (subprocesses)")
+    print("\ntrain_dqn(DQNConfig()) on CartPole-v1, s per seed (subprocesses)")
     print(
-        f"{'seed':>4} {'other':>7} {'this':>7} {'ratio':>6} {'env steps':>9} identical"
+        f"{'seed':>4} {'wall other':>10} {'wall this':>9} {'ratio':>5} "
+        f"{'cpu other':>9} {'cpu this':>8} {'ratio':>5} {'env steps':>9} identical"
     )
     for seed, a, b in rows:
         same = a["digest"] == b["digest"] and a["steps"] == b["steps"]
+        wall, cpu = b["wall"] / a["wall"], b["cpu"] / a["cpu"]
         print(
-            f"{seed:>4} {a['wall']:7.1f} {b['wall']:7.1f} {b['wall'] / a['wall']:6.2f} "
-            f"{b['steps']:9d} {same}"
+            f"{seed:>4} {a['wall']:10.1f} {b['wall']:9.1f} {wall:5.2f} "
+            f"{a['cpu']:9.1f} {b['cpu']:8.1f} {cpu:5.2f} {b['steps']:9d} {same}"
         )
-    total = sum(b["wall"] for _, _, b in rows) / sum(a["wall"] for _, a, _ in rows)
-    print(f"total this / other: {total:.2f}")
+    for key in ("wall", "cpu"):
+        total = sum(b[key] for *_, b in rows) / sum(a[key] for _, a, _ in rows)
+        print(f"total {key} time, this / other: {total:.2f}")
     print(f"after: {calibration_line()}")
 
 

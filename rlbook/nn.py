@@ -20,6 +20,9 @@ Networks::
               dtype=np.float64)            # sizes = [n_in, hidden..., n_out]
     out, cache = net.forward(x)
     dx, grads = net.backward(dout, cache)  # keys "W1", "b1", "W2", "b2", ...
+    _, grads = net.backward(dout, cache, out=g, input_grad=False)
+                                           # into one vector g shaped like
+                                           # net.flat; no dL/dx (training)
     net.predict(x)                         # forward without keeping a cache (acting)
     net.params                             # the same keys, the layers' own arrays
     target = net.copy(); target.load_state(net)           # target networks (chapter 5)

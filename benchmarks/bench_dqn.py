@@ -35,7 +35,7 @@ weights.
 Run from the repository root::
 
     python benchmarks/bench_dqn.py [--seeds 0-4] [--threads 1] [--peer sb3]
-    python benchmarks/bench_dqn.py --micro [--reps 400]
+    python benchmarks/bench_dqn.py --micro [--reps 3000]
     python benchmarks/bench_dqn.py --against ../other-checkout [--seeds 0-2]
 """
 
@@ -171,7 +171,7 @@ def main() -> None:
     p.add_argument("--micro", action="store_true", help="time one DQN update")
     p.add_argument("--against", default=None, help="another rlbook checkout")
     p.add_argument("--one", type=int, default=None, help=argparse.SUPPRESS)
-    p.add_argument("--reps", type=int, default=400, help="--micro: repetitions")
+    p.add_argument("--reps", type=int, default=3000, help="--micro: repetitions")
     args = p.parse_args()
     if args.micro:
         micro(args.reps)
@@ -404,8 +404,12 @@ def _median_us(samples: list[float]) -> float:
     return statistics.median(samples) * 1e6
 
 
-def micro(reps: int, inner: int = 10) -> None:
-    """Interleaved medians of the DQN update, rlbook against bare numpy."""
+def micro(reps: int, inner: int = 1) -> None:
+    """Interleaved medians of the DQN update, rlbook against bare numpy.
+
+    Each update is timed on its own (``inner = 1``): on a shared machine a few
+    updates are preempted for milliseconds, which the median of single updates
+    leaves out and the mean of a block would not."""
     print(f"before: {calibration_line()}")
     agent, buffer = micro_setup(0)
     bare = BareDQN(agent, buffer, 0)
@@ -472,7 +476,7 @@ def micro(reps: int, inner: int = 10) -> None:
     med = {k: _median_us(v) for k, v in times.items()}
     print(
         f"one DQN update (64x64 ReLU, batch {B}, float32, Double-DQN, Huber, clip, "
-        f"Adam), median of {reps} x {inner}, interleaved"
+        f"Adam), median of {reps} x {inner}, interleaved, calls timed one by one"
     )
     print(f"{'':36} {'us':>8}")
     for k, v in med.items():

@@ -397,19 +397,20 @@ class DQNAgent:
     def q_values(self, state: Any) -> np.ndarray:
         """``Q(state, .)`` of the online network, shape (n_actions,); a ValueError
         for a state that is not a finite ``(obs_dim,)`` vector."""
-        if not (
+        if (
             type(state) is np.ndarray
             and state.shape == (self.obs_dim,)
             and state.dtype.kind == "f"
             and all(map(math.isfinite, state.tolist()))
-        ):
-            state = check_array(state, "state", shape=(self.obs_dim,), dtype=self.dtype)
+        ):  # checked: what predict would check again
+            return self.q._predict(state.astype(self.dtype, copy=False))
+        state = check_array(state, "state", shape=(self.obs_dim,), dtype=self.dtype)
         return self.q.predict(state)
 
     def greedy_action(self, state: Any) -> int:
         """``argmax_a Q(state, a)`` (the first maximiser; exact ties between
         float Q-values do not occur once training has started)."""
-        return int(np.argmax(self.q_values(state)))
+        return int(self.q_values(state).argmax())
 
     def choose_action(self, state: Any) -> int:
         """ε-greedy action (:func:`rlbook.exploration.select_epsilon_greedy`, ties
@@ -432,10 +433,11 @@ class DQNAgent:
         # no finiteness pass here: a NaN s' gives a NaN target, which fit rejects
         q_bar = self.q_target._predict(next_obs)
         if self.config.double_dqn and self.q_target is not self.q:
-            a_star = np.argmax(self.q._predict(next_obs), axis=1)
+            a_star = self.q._predict(next_obs).argmax(axis=1)
         else:
-            a_star = np.argmax(q_bar, axis=1)
-        return q_bar[np.arange(len(a_star)), a_star]
+            a_star = q_bar.argmax(axis=1)
+        # q_bar[rows, a_star], read from the flat (C-ordered) array
+        return q_bar.reshape(-1)[a_star + self.n_actions * np.arange(len(a_star))]
 
     def fit(self, obs: np.ndarray, action: np.ndarray, target: np.ndarray) -> float:
         """One Adam step on ``loss(Q(obs, action), target)``; returns the loss.

@@ -247,6 +247,24 @@ def test_fit_equals_the_plain_update_bit_for_bit(kw):
     assert np.array_equal(agent.optimizer._v, opt._v)
 
 
+@pytest.mark.parametrize("dtype", ["float32", "float64"])
+def test_acting_values_equal_predict_and_bad_states_are_named(dtype):
+    agent = make_agent(dtype=dtype)
+    agent.q.flat[:] = np.random.default_rng(2).normal(size=agent.q.flat.size)
+    for state in (np.array([0.3, -1.2], dtype=np.float32), np.array([0.3, -1.2])):
+        q = agent.q_values(state)
+        assert q.dtype == agent.dtype and np.array_equal(q, agent.q.predict(state))
+        assert agent.greedy_action(state) == int(np.argmax(q))
+    assert np.array_equal(agent.q_values([0.3, -1.2]), q)  # a list: checked path
+    for bad, match in (([np.nan, 0.0], "state"), ([1.0, 2.0, 3.0], "shape")):
+        with pytest.raises(ValueError, match=match):
+            agent.q_values(np.array(bad))
+    x = np.random.default_rng(3).normal(size=(6, 2)).astype(agent.dtype)
+    q_bar, q_online = agent.q_target.predict(x), agent.q.predict(x)
+    expected = q_bar[np.arange(6), q_online.argmax(1)]  # Double DQN, plainly
+    assert np.array_equal(agent.next_q(x), expected)
+
+
 def test_huber_delta_shapes_the_gradient():
     x, a, y = np.zeros((4, 2)), np.zeros(4, dtype=int), np.full(4, 5.0)
     small, one = make_agent(huber_delta=0.1), make_agent()

@@ -21,16 +21,17 @@ GPU, install a CPU build of torch first). ``--threads`` needs ``threadpoolctl``.
 ``--micro`` times one DQN update instead (the defaults: 64x64 ReLU, batch 64,
 float32, Double-DQN target, Huber loss, gradient clipping, Adam) against the same
 maths in bare, preallocated numpy, the two interleaved in one run, and prints the
-medians, their ratio, the forward + backward + Adam part alone, one 64x64 matmul,
-and the calibration before and after. Both sides start from the same weights and
-draw the same batches, so it also checks they end with bit-identical weights.
+medians of single updates, their ratio, the forward + backward + Adam part alone,
+one 64x64 matmul, and the calibration before and after. Both sides start from the
+same weights and draw the same batches, so it also checks they end with
+bit-identical weights.
 
 ``--against DIR`` times ``train_dqn`` (``DQNConfig()``) of this checkout against
 that of another checkout of rlbook in ``DIR`` (a worktree of an earlier commit,
 say), each seed in a fresh subprocess with ``PYTHONPATH`` set to the checkout, the
-two interleaved (the order alternates per seed), and prints the wall times per
-seed, their ratio, and whether both runs gave bit-identical histories and final
-weights.
+two interleaved (the order alternates per seed), and prints the wall and CPU
+times per seed, their ratios, and whether both runs gave bit-identical histories
+and final weights.
 
 Run from the repository root::
 

@@ -47,7 +47,7 @@ from rlbook._validate import (
 )
 from rlbook.evaluation import SOLVED_EPISODES, check_seeds, return_bound, solved_check
 from rlbook.exploration import LinearSchedule, UniformStream, select_epsilon_greedy
-from rlbook.nn import MLP, Adam, clip_grad_norm, huber_loss, mse_loss
+from rlbook.nn import MLP, Adam, _clip_norm, _huber, _mse, huber_loss, mse_loss
 from rlbook.rollout import TrainingRun, make_history
 
 __all__ = [
@@ -380,10 +380,12 @@ class DQNAgent:
         self.q_target = self.q.copy() if config.target_network else self.q
         self.optimizer = Adam(self.q.params, lr=config.lr)
         self._grad = np.zeros_like(self.q.flat)
+        self._dq = np.zeros((0, self.n_actions), dtype=self.dtype)  # see fit
         self.epsilon_schedule = LinearSchedule(
             config.epsilon_start, config.epsilon_end, config.epsilon_decay_steps
         )
         self._loss = huber_loss if config.loss == "huber" else mse_loss
+        self._loss_args = (config.huber_delta,) if config.loss == "huber" else ()
         self.steps = 0
         self.eval_steps = 0
 
@@ -395,19 +397,20 @@ class DQNAgent:
     def q_values(self, state: Any) -> np.ndarray:
         """``Q(state, .)`` of the online network, shape (n_actions,); a ValueError
         for a state that is not a finite ``(obs_dim,)`` vector."""
-        if not (
+        if (
             type(state) is np.ndarray
             and state.shape == (self.obs_dim,)
             and state.dtype.kind == "f"
             and all(map(math.isfinite, state.tolist()))
-        ):
-            state = check_array(state, "state", shape=(self.obs_dim,), dtype=self.dtype)
+        ):  # checked: what predict would check again
+            return self.q._predict(state.astype(self.dtype, copy=False))
+        state = check_array(state, "state", shape=(self.obs_dim,), dtype=self.dtype)
         return self.q.predict(state)
 
     def greedy_action(self, state: Any) -> int:
         """``argmax_a Q(state, a)`` (the first maximiser; exact ties between
         float Q-values do not occur once training has started)."""
-        return int(np.argmax(self.q_values(state)))
+        return int(self.q_values(state).argmax())
 
     def choose_action(self, state: Any) -> int:
         """ε-greedy action (:func:`rlbook.exploration.select_epsilon_greedy`, ties
@@ -430,10 +433,11 @@ class DQNAgent:
         # no finiteness pass here: a NaN s' gives a NaN target, which fit rejects
         q_bar = self.q_target._predict(next_obs)
         if self.config.double_dqn and self.q_target is not self.q:
-            a_star = np.argmax(self.q._predict(next_obs), axis=1)
+            a_star = self.q._predict(next_obs).argmax(axis=1)
         else:
-            a_star = np.argmax(q_bar, axis=1)
-        return q_bar[np.arange(len(a_star)), a_star]
+            a_star = q_bar.argmax(axis=1)
+        # q_bar[rows, a_star], read from the flat (C-ordered) array
+        return q_bar.reshape(-1)[a_star + self.n_actions * np.arange(len(a_star))]
 
     def fit(self, obs: np.ndarray, action: np.ndarray, target: np.ndarray) -> float:
         """One Adam step on ``loss(Q(obs, action), target)``; returns the loss.
@@ -443,17 +447,34 @@ class DQNAgent:
         """
         obs, action, target = self._check_batch(obs, action, target)
         q, cache = self.q._forward(obs)  # obs checked just above
-        rows = np.arange(len(action))
-        loss, dq_sa = self._loss(q[rows, action], target)
-        dq = np.zeros_like(q)
-        dq[rows, action] = dq_sa
-        self.q.backward(dq, cache, out=self._grad)  # every gradient, one vector
+        flat = action + self.n_actions * np.arange(len(action))  # q[rows, action]
+        pred = q.reshape(-1)[flat]
+        loss, dq_sa = self._loss_and_grad(pred, target)
+        dq = self._dq
+        if dq.shape != q.shape:
+            dq = self._dq = np.zeros_like(q)
+        dq.fill(0)
+        dq.reshape(-1)[flat] = dq_sa
+        # every gradient into one vector; nothing needs dL/dobs
+        self.q.backward(dq, cache, out=self._grad, input_grad=False)
         if self.config.max_grad_norm is None:
             self.optimizer.step(self._grad)  # checks the gradient is finite
-        else:  # the norm is computed anyway: clip_grad_norm rejects a NaN or inf
-            clip_grad_norm(self._grad, self.config.max_grad_norm)
+        else:  # the norm is computed anyway: it rejects a NaN or inf
+            _clip_norm([self._grad], self.config.max_grad_norm)
             self.optimizer._step_flat(self._grad)
         return loss
+
+    def _loss_and_grad(self, pred: np.ndarray, target: np.ndarray) -> tuple:
+        """``self._loss(pred, target)`` for a checked target: the same arithmetic
+        without the input checks; a loss that is not finite goes through the
+        checked function, which names a NaN or infinite ``pred``."""
+        if self.config.loss == "huber":
+            loss, d = _huber(pred - target, self.config.huber_delta)
+        else:
+            loss, d = _mse(pred - target)
+        if not math.isfinite(loss):
+            loss, d = self._loss(pred, target, *self._loss_args)
+        return loss, d
 
     def _check_batch(self, obs: Any, action: Any, target: Any) -> tuple:
         """:meth:`fit`'s arguments checked, one ``isfinite`` pass each: obs a

@@ -26,10 +26,12 @@ from pathlib import Path
 from typing import Any
 
 __all__ = [
+    "FIT_MATH",
     "MATH_DONE",
     "DevTools",
     "chromium",
     "find_chromium",
+    "prepare_print",
     "print_pdf",
     "serve",
 ]
@@ -47,6 +49,11 @@ FLAGS = [
     "--window-size=1200,900",
 ]
 _FIXED_DATE = b"D:20000101000000+00'00'"
+#: A4 with 0.6 in margins on every side, in inches (:func:`print_pdf`)
+PAPER = {"width": 8.27, "height": 11.69, "margin": 0.6}
+#: the printed column's width in CSS pixels (96 per inch), rounded down: the
+#: width at which :data:`FIT_MATH` measures the equations
+PRINT_WIDTH = int((PAPER["width"] - 2 * PAPER["margin"]) * 96)
 #: Resolves when MathJax 3 has typeset the page (at once on a page without it).
 MATH_DONE = """(async () => {
     if (!document.querySelector('script[src*="mathjax/"]')) {
@@ -95,6 +102,31 @@ SETTLE = """(async () => {
         await new Promise(r => setTimeout(r, 200));
     }
     return height;
+})()"""
+
+
+#: Scales down every display equation wider than its box (less an equation number
+#: beside it) with CSS ``zoom`` on its ``mjx-math``, by the ratio of the two widths
+#: rounded down to 1/1000; the others are left alone. Measures the page as it is
+#: laid out when it runs (:func:`prepare_print` sets the print width first); its
+#: value lists ``[index, content width, box width, zoom]`` of the scaled ones.
+FIT_MATH = """(() => {
+    const fitted = [];
+    document.querySelectorAll('mjx-container[display="true"]').forEach((c, i) => {
+        const math = c.querySelector('mjx-math');
+        if (!math) return;
+        math.style.zoom = '';
+        const number = c.parentElement.querySelector(':scope > .eqno');
+        const aside = number ? number.getBoundingClientRect().width : 0;
+        const room = c.clientWidth - aside;
+        const need = math.getBoundingClientRect().width;
+        if (need > room) {
+            const zoom = Math.floor(room / need * 1000) / 1000;
+            math.style.zoom = String(zoom);
+            fitted.push([i, Math.ceil(need), Math.floor(room), zoom]);
+        }
+    });
+    return fitted;
 })()"""
 
 
@@ -221,6 +253,33 @@ def _fixed_dates(pdf: bytes) -> bytes:
     return re.sub(rb"(/(?:CreationDate|ModDate) ?\()([^)]*)\)", fix, pdf)
 
 
+def prepare_print(tools: DevTools) -> list[list[float]]:
+    """Lay the page open in ``tools`` out as it will be printed: print media,
+    every ``<details>`` unfolded (:data:`UNFOLD`), the wide equations scaled to
+    the printed column (:data:`FIT_MATH`, measured at :data:`PRINT_WIDTH`), and
+    every font and image the print layout needs loaded (:data:`SETTLE`).
+
+    Returns
+    -------
+    list of list
+        :data:`FIT_MATH`'s value: the equations scaled down.
+    """
+    tools.call("Emulation.setEmulatedMedia", media="print")
+    tools.js(UNFOLD)
+    tools.call(
+        "Emulation.setDeviceMetricsOverride",
+        width=PRINT_WIDTH,
+        height=900,
+        deviceScaleFactor=1,
+        mobile=False,
+    )
+    tools.js(SETTLE)
+    fitted = tools.js(FIT_MATH)
+    tools.call("Emulation.clearDeviceMetricsOverride")
+    tools.js(SETTLE)
+    return fitted
+
+
 def print_pdf(site: Path, page: str, target: Path, timeout: float = 600) -> Path:
     """Print ``site/page`` to the PDF ``target`` (A4, backgrounds, every
     ``<details>`` unfolded, after MathJax has finished).
@@ -230,25 +289,22 @@ def print_pdf(site: Path, page: str, target: Path, timeout: float = 600) -> Path
     RuntimeError
         If there is no chromium, or MathJax does not start.
     """
+    inches, margin = PAPER["width"], PAPER["margin"]
     with serve(site) as base, chromium() as tools:
         tools.call("Page.navigate", url=base + page)
         tools.wait_for("Page.loadEventFired", timeout=timeout)
         if not tools.js(MATH_DONE):
             raise RuntimeError(f"MathJax did not start on {page}")
-        # lay the page out for print and let every font and image it then needs
-        # load before printing, so two prints give the same bytes
-        tools.call("Emulation.setEmulatedMedia", media="print")
-        tools.js(UNFOLD)
-        tools.js(SETTLE)
+        prepare_print(tools)
         result = tools.call(
             "Page.printToPDF",
             printBackground=True,
-            paperWidth=8.27,
-            paperHeight=11.69,
-            marginTop=0.6,
-            marginBottom=0.6,
-            marginLeft=0.6,
-            marginRight=0.6,
+            paperWidth=inches,
+            paperHeight=PAPER["height"],
+            marginTop=margin,
+            marginBottom=margin,
+            marginLeft=margin,
+            marginRight=margin,
             displayHeaderFooter=False,
             generateDocumentOutline=True,
             generateTaggedPDF=False,  # its node ids change from run to run

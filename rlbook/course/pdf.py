@@ -2,9 +2,18 @@
 
 :func:`print_pdf` serves a built site from 127.0.0.1, opens one page in Debian's
 ``chromium`` over the DevTools protocol (``websocket-client``), waits until MathJax
-has typeset every equation, unfolds every ``<details>`` (the instructor's
-solutions) and prints the page to A4. The dates Chromium writes into the file are
-replaced by a fixed one, so two builds give the same bytes.
+has typeset every equation, lays the page out as it will be printed
+(:func:`prepare_print`: print media, every ``<details>`` unfolded, the window as
+wide as the printed column, display equations wider than it scaled down) and,
+once that layout has settled and with the page's scripts stopped, prints it to
+A4. The dates Chromium writes into the file are replaced by a fixed one.
+
+Two prints of the same page are the same bytes, also on a busy machine. They were
+not when the page was laid out in the 1200 px window and Chromium had to lay it
+out again at the page's width inside ``Page.printToPDF``: on the whole book, under
+load, now and then one inline-code span sat 26/64 px off its line's baseline
+(the only difference between the files). Laid out at the print width and settled
+beforehand, the print has nothing left to change.
 """
 
 from __future__ import annotations
@@ -255,9 +264,10 @@ def _fixed_dates(pdf: bytes) -> bytes:
 
 def prepare_print(tools: DevTools) -> list[list[float]]:
     """Lay the page open in ``tools`` out as it will be printed: print media,
-    every ``<details>`` unfolded (:data:`UNFOLD`), the wide equations scaled to
-    the printed column (:data:`FIT_MATH`, measured at :data:`PRINT_WIDTH`), and
-    every font and image the print layout needs loaded (:data:`SETTLE`).
+    every ``<details>`` unfolded (:data:`UNFOLD`), the window as wide as the
+    printed column (:data:`PRINT_WIDTH`; it stays so), the wide equations scaled
+    to that column (:data:`FIT_MATH`), and every font and image the layout needs
+    loaded (:data:`SETTLE`, before and after the scaling).
 
     Returns
     -------
@@ -275,7 +285,6 @@ def prepare_print(tools: DevTools) -> list[list[float]]:
     )
     tools.js(SETTLE)
     fitted = tools.js(FIT_MATH)
-    tools.call("Emulation.clearDeviceMetricsOverride")
     tools.js(SETTLE)
     return fitted
 
@@ -296,6 +305,8 @@ def print_pdf(site: Path, page: str, target: Path, timeout: float = 600) -> Path
         if not tools.js(MATH_DONE):
             raise RuntimeError(f"MathJax did not start on {page}")
         prepare_print(tools)
+        # nothing may change the page while it is printed
+        tools.call("Emulation.setScriptExecutionDisabled", value=True)
         result = tools.call(
             "Page.printToPDF",
             printBackground=True,

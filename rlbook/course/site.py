@@ -19,6 +19,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from rlbook.course import book_refs
 from rlbook.course.book_widgets import render_recipes, static_widget_outputs
 from rlbook.course.hygiene import (
     BEGIN,
@@ -243,6 +244,18 @@ def _syllabus(chapters: dict[str, dict[str, Any]]) -> list[str]:
     ]
 
 
+#: The pages after the chapters: the glossary and the bibliography.
+_BACK_MATTER = ("glossary", "references")
+_REFERENCES = """\
+# References
+
+The papers, books and notes the chapters cite, with links back to where they do.
+
+```{bibliography}
+```
+"""
+
+
 def _front_page(
     chapters: dict[str, dict[str, Any]], edition: str, pdf: bool = False
 ) -> str:
@@ -277,6 +290,7 @@ def _front_page(
         ":maxdepth: 2",
         "",
         *chapters,
+        *_BACK_MATTER,
         "```",
         "",
     ]
@@ -314,7 +328,16 @@ def _conf(edition: str, pdf: bool = False) -> str:
         "author": "rlbook",
         "copyright": "rlbook authors",
         "html_title": f"rlbook ({edition} edition)",
-        "extensions": ["myst_nb", "sphinx_copybutton", "rlbook.course.book_ext"],
+        "extensions": [
+            "myst_nb",
+            "sphinx_copybutton",
+            "sphinxcontrib.bibtex",
+            "rlbook.course.book_ext",
+        ],
+        # the chapters cite "(Mnih et al., 2015)"; book_refs makes those roles
+        "bibtex_bibfiles": ["references.bib"],
+        "bibtex_reference_style": "author_year_round",
+        "bibtex_default_style": "plain",
         # a copy button on the code cells (not on their outputs)
         "copybutton_selector": "div.cell_input div.highlight pre",
         "rlbook_downloads": _downloads(edition, pdf),
@@ -394,6 +417,24 @@ def _alt_texts(page: dict[str, Any]) -> None:
                 )
 
 
+def _stage_references(page: dict[str, Any]) -> None:
+    """Numbered equations and figures, citations and glossary terms of one page
+    as Sphinx labels and links (in place; see :mod:`rlbook.course.book_refs`)."""
+    book_refs.stage_figures(page["cells"])
+    seen = {
+        "keys": book_refs.bib_entries(),
+        "terms": book_refs.glossary_terms(),
+        "used": set(),
+    }
+    for cell in page["cells"]:
+        if cell.get("cell_type") == "markdown":
+            cell["source"] = book_refs.stage_markdown(_source(cell), seen)
+        figure = cell.get("metadata", {}).get("mystnb", {}).get("figure")
+        if figure:  # "**Figure N.k.** text": links in the text, not to itself
+            head, text = figure["caption"].split("**", 2)[1:]
+            figure["caption"] = f"**{head}**" + book_refs.stage_markdown(text, seen)
+
+
 def _stage(
     src: Path,
     chapters: dict[str, dict[str, Any]],
@@ -412,6 +453,9 @@ def _stage(
         (src / "_extra" / name).write_bytes(data)
     (src / "conf.py").write_text(_conf(edition, pdf), encoding="utf-8")
     (src / "index.md").write_text(_front_page(chapters, edition, pdf), encoding="utf-8")
+    shutil.copyfile(book_refs.BIB, src / "references.bib")
+    shutil.copyfile(book_refs.GLOSSARY, src / "glossary.md")
+    (src / "references.md").write_text(_REFERENCES, encoding="utf-8")
     for stem, nb in chapters.items():
         if edition == "student":
             page = student_page(nb, f"{stem}.ipynb")
@@ -422,6 +466,7 @@ def _stage(
                     cell["metadata"]["tags"] = [*cell["metadata"]["tags"], "hide-input"]
                     cell["source"] = _without_markers(_source(cell))
         static_widget_outputs(page, frames)
+        _stage_references(page)
         _alt_texts(page)
         nbformat.write(nbformat.from_dict(page), src / f"{stem}.ipynb")
 

@@ -311,7 +311,7 @@ def stage_figures(cells: list[dict[str, Any]]) -> None:
     styled as a caption and preceded by the label, and its frames get the alt.
     """
     for index, n, k, caption in figure_captions(cells):
-        alt = _plain_text(CAPTION.match(caption)[3])
+        alt = _plain_text(caption)  # "Figure N.k. What it shows ..."
         figure = cells[index]
         near = [cells[j] for j in (index + 1, index - 1) if 0 <= j < len(cells)]
         (home,) = [

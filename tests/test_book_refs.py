@@ -70,6 +70,34 @@ def test_every_figure_is_captioned_in_order_with_real_alt_text(path):
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_caption_numbers_are_the_chapters_own(path):
+    """Every decimal number a caption quotes appears in the chapter's outputs, code
+    or other prose, so a re-executed chapter cannot leave a stale caption."""
+    cells = _cells(path)
+    captions = book_refs.figure_captions(cells)
+    texts = []
+    for c in cells:
+        texts.append("".join(c["source"]))
+        for o in c.get("outputs", []):
+            texts += [
+                "".join(o.get("text", "")),
+                "".join(o.get("data", {}).get("text/plain", "")),
+            ]
+    corpus = "\n".join(texts)
+    for *_, caption in captions:
+        corpus = corpus.replace(caption, "")
+    stale = [
+        (n, k, x)
+        for _, n, k, caption in captions
+        for x in re.findall(
+            r"(?<![\d.])\d+\.\d+(?![\d.])", book_refs.CAPTION.match(caption)[3]
+        )
+        if x not in corpus
+    ]
+    assert not stale, f"numbers found nowhere else in {path.name}: {stale}"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
 def test_every_equation_and_figure_reference_resolves(path):
     known = _targets()
     refs = book_refs.references(_markdown(path))

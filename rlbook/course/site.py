@@ -1,10 +1,12 @@
 """The student and instructor book sites (Sphinx + myst-nb + sphinx-book-theme).
 
 :func:`build_site` reads the executed chapters, prepares one Sphinx source folder per
-edition (the student transformation, explorers as static HTML, a generated front
-page), lets Sphinx build each, and finishes with what Sphinx does not do: a local
-MathJax 3 copy, the student notebooks behind each page's download button, and the
-output folder replaced as a whole.
+edition (the student transformation, explorers as static HTML, numbered equations,
+captioned figures, citations and glossary links from the chapters' plain text by
+:mod:`rlbook.course.book_refs`, a generated front page, the glossary and the
+bibliography), lets Sphinx build each, and finishes with what Sphinx does not do:
+a local MathJax 3 copy, the student notebooks behind each page's download button,
+and the output folder replaced as a whole.
 """
 
 from __future__ import annotations

@@ -1,6 +1,9 @@
 import os
+import shutil
+import tempfile
 
 import matplotlib
+from _book import SHARED
 from hypothesis import settings
 
 matplotlib.use("Agg")  # tests draw figures without a screen; notebooks keep inline
@@ -10,3 +13,55 @@ matplotlib.use("Agg")  # tests draw figures without a screen; notebooks keep inl
 settings.register_profile("default", derandomize=True, database=None)
 settings.register_profile("explore", derandomize=False)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
+
+
+def pytest_configure(config):
+    """The run's shared folder (``_book.shared_folder``): made by the main process
+    before pytest-xdist starts its workers, which inherit its name."""
+    if not hasattr(config, "workerinput") and not os.environ.get(SHARED):
+        config._rlbook_shared = tempfile.mkdtemp(prefix="rlbook-tests-")
+        os.environ[SHARED] = config._rlbook_shared
+
+
+def pytest_unconfigure(config):
+    folder = getattr(config, "_rlbook_shared", None)
+    if folder is not None:
+        shutil.rmtree(folder, ignore_errors=True)
+        del os.environ[SHARED]
+
+
+#: The files that take longest, in the order the run starts them. With
+#: pytest-xdist's ``--dist loadfile --no-loadscope-reorder`` (pyproject.toml) each
+#: file is one unit of work and the workers take the units in collection order, so
+#: long files first leaves short ones to even out the end. The first two build the
+#: book at the same time (the shared build and the determinism test's own).
+#: A file not listed runs all the same, after these (a path ending in "/" stands for
+#: every file under it).
+SLOW_FIRST = (
+    "tests/test_course_site.py",
+    "tests/test_course_build_twice.py",
+    "tests/test_course_student_flow.py",
+    "tests/test_ppo.py",
+    "tests/test_site_browser.py",
+    "notebooks/",
+    "tests/test_pg.py",
+    "tests/test_plots_widgets.py",
+    "tests/test_exporters.py",
+    "tests/test_tabular.py",
+    "tests/test_lab_state.py",
+    "tests/test_course_workbook.py",
+    "tests/test_experiments.py",
+)
+
+
+def pytest_collection_modifyitems(items):
+    """Runs the files of :data:`SLOW_FIRST` first, in that order (a stable sort:
+    within a file, and among the other files, the order stays pytest's)."""
+
+    def rank(item):
+        path = item.nodeid.split("::")[0]
+        return next(
+            (i for i, s in enumerate(SLOW_FIRST) if path.startswith(s)), len(SLOW_FIRST)
+        )
+
+    items.sort(key=rank)

@@ -1,6 +1,7 @@
 """The book sites built from the real chapters: structure, links, offline pages,
-no answer in the student edition, explorers, determinism (one build per session
-in ``_book.book()``, one more for determinism)."""
+no answer in the student edition, explorers, the whole-book PDFs (one build per
+test run in ``_book.book()``; the one more build that determinism needs is in
+test_course_build_twice.py)."""
 
 import json
 import re
@@ -10,7 +11,7 @@ from urllib.parse import unquote, urlsplit
 import pytest
 from _book import ROOT, book
 
-from rlbook.course import build_site, chapter_info, check_cell_indices
+from rlbook.course import chapter_info, check_cell_indices
 from rlbook.widgets import RECIPE_MIME
 
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
@@ -299,39 +300,6 @@ def test_student_notebooks_and_data_beside_them():
         )
         for rel in re.findall(r"\.\./data/[\w.]+", path.read_text(encoding="utf-8")):
             assert (out / "notebooks" / rel).resolve().is_file(), rel
-
-
-def test_two_builds_are_identical_and_replace_the_folder(tmp_path):
-    first = book()["out"]
-    again = tmp_path / "again"
-    again.mkdir()
-    (again / ".rlbook-build").write_text("rlbook course build\n", encoding="utf-8")
-    (again / "stale.html").write_text("old", encoding="utf-8")
-    build_site(ROOT / "notebooks", again)
-    assert not (again / "stale.html").exists()
-    a = {p.relative_to(first): p for p in first.rglob("*") if p.is_file()}
-    b = {p.relative_to(again): p for p in again.rglob("*") if p.is_file()}
-    assert sorted(a) == sorted(b)
-    differ = [
-        str(k)
-        for k in sorted(a)
-        if k.suffix != ".pdf" and a[k].read_bytes() != b[k].read_bytes()
-    ]
-    assert differ == []
-    # the PDFs: Chromium's print of a page under heavy load is not always the same
-    # bytes (layout settles a frame apart), so they are compared by their text
-    import shutil
-
-    if shutil.which("pdftotext") is not None:
-        pdfs = [k for k in sorted(a) if k.suffix == ".pdf"]
-        assert pdfs and all(_pdf_text(a[k]) == _pdf_text(b[k]) for k in pdfs)
-    leaks = [
-        str(k)
-        for k in sorted(a)
-        if k.suffix in (".html", ".js", ".ipynb")
-        and str(first.parent) in a[k].read_text(encoding="utf-8", errors="replace")
-    ]
-    assert leaks == []
 
 
 def _pdf_text(path):

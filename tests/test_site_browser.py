@@ -3,7 +3,11 @@
 is typeset by the local MathJax 3, every display equation fits its column or
 scrolls inside its own box at 1280 and 390 px, and a one-slider explorer's frame
 changes when its slider moves. Driven over the DevTools protocol
-(``websocket-client``, through ``rlbook.course.pdf``)."""
+(``websocket-client``, through ``rlbook.course.pdf``).
+
+Every page is loaded once at each width (:func:`visits`) and each test reads what
+it checks from those visits: one load serves the offline, math, fit, outline and
+explorer checks of that page at that width."""
 
 import shutil
 import time
@@ -27,7 +31,7 @@ def server():
         yield url, site
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def browser():
     with chromium(CHROMIUM) as tools:
         yield tools
@@ -69,68 +73,30 @@ def failed_requests(tools, url):
     return failed
 
 
-def test_every_student_page_loads_offline_with_math_typeset(server, browser):
-    base, site = server
-    names = ["index.html"] + sorted(p.name for p in site.glob("[0-9][0-9]_*.html"))
-    report = {}
-    for name in names:
-        failed = open_page(browser, base + name)
-        # Sphinx's math elements, each typeset by MathJax 3 into an mjx-container
-        source = "[...document.querySelectorAll('.math.notranslate')]"
-        math = browser.js(f"{source}.length")
-        typeset = browser.js(
-            f"{source}.filter(m => m.querySelector('mjx-container')).length"
-        )
-        errors = browser.js("document.querySelectorAll('mjx-merror').length")
-        title = browser.js("document.title")
-        report[name] = (failed, math, typeset, errors, title)
-    assert {n: r[0] for n, r in report.items() if r[0]} == {}
-    for name, (_, math, typeset, errors, title) in report.items():
-        assert "rlbook" in title, name
-        if name != "index.html":
-            assert math > 0 and typeset == math, (name, math, typeset)
-            assert errors == 0, (name, errors)
-
-
-def test_one_slider_explorer_changes_frame(server, browser):
-    base, site = server
-    pages = [
-        p.name
-        for p in sorted(site.glob("[0-9][0-9]_*.html"))
-        if "data-values=" in p.read_text(encoding="utf-8")
-    ]
-    assert pages, (
-        "no one-slider explorer in the student book: the chapters were executed "
-        "before explorers carried their recipe (re-execute them)"
-    )
-    for name in pages:
-        assert open_page(browser, base + name) == []
-        state = """(() => {
-            const box = document.querySelector('.rlbook-explorer input[type=range]')
-                .closest('.rlbook-explorer');
-            const shown = [...box.querySelectorAll('.rlbook-frame')]
-                .filter(f => !f.hidden);
-            const text = [...box.querySelectorAll('.rlbook-summary')]
-                .filter(s => !s.hidden).map(s => s.textContent);
-            return [shown.length, shown[0].src.length, shown[0].src.slice(-80),
-                    shown[0].naturalWidth, text.join(''),
-                    box.querySelector('output').textContent];
-        })()"""
-        before = browser.js(state)
-        browser.js(
-            """(() => {
-            const s = document.querySelector('.rlbook-explorer input[type=range]');
-            s.value = String((Number(s.value) + 3) % (Number(s.max) + 1));
-            s.dispatchEvent(new Event('input', {bubbles: true}));
-        })()"""
-        )
-        after = browser.js(state)
-        assert before[0] == after[0] == 1, name  # one frame shown at a time
-        assert before[3] > 0 and after[3] > 0, name  # the images decoded
-        assert before[2] != after[2], name  # another frame
-        assert before[4] != after[4] and before[5] != after[5], name
-
-
+MATH = """(() => {
+    // Sphinx's math elements, each typeset by MathJax 3 into an mjx-container
+    const math = [...document.querySelectorAll('.math.notranslate')];
+    return [math.length, math.filter(m => m.querySelector('mjx-container')).length,
+            document.querySelectorAll('mjx-merror').length, document.title];
+})()"""
+OUTLINE = """(() => { const t = document.querySelector('.bd-sidebar-secondary');
+    return t ? [t.scrollWidth, t.clientWidth] : [0, 0]; })()"""
+EXPLORER = """(() => {
+    const box = document.querySelector('.rlbook-explorer input[type=range]')
+        .closest('.rlbook-explorer');
+    const shown = [...box.querySelectorAll('.rlbook-frame')]
+        .filter(f => !f.hidden);
+    const text = [...box.querySelectorAll('.rlbook-summary')]
+        .filter(s => !s.hidden).map(s => s.textContent);
+    return [shown.length, shown[0].src.length, shown[0].src.slice(-80),
+            shown[0].naturalWidth, text.join(''),
+            box.querySelector('output').textContent];
+})()"""
+MOVE_SLIDER = """(() => {
+    const s = document.querySelector('.rlbook-explorer input[type=range]');
+    s.value = String((Number(s.value) + 3) % (Number(s.max) + 1));
+    s.dispatchEvent(new Event('input', {bubbles: true}));
+})()"""
 FIT = """(() => {
     const out = [];
     for (const m of document.querySelectorAll('div.math.notranslate')) {
@@ -152,33 +118,110 @@ FIT = """(() => {
 })()"""
 
 
-@pytest.mark.parametrize("width", [1280, 390])
-def test_display_equations_fit_or_scroll(server, browser, width):
+WIDTHS = (1280, 390)
+
+
+def visit(tools, url, explorer):
+    """One page at the current width: its failed requests, math, fit and outline
+    measurements and, if ``explorer``, its one-slider explorer's state before and
+    after the slider moves (last, since that changes the page)."""
+    tools.events.clear()
+    tools.call("Page.navigate", url=url)
+    tools.wait_for("Page.loadEventFired")
+    seen = {"math_started": tools.js(MATH_DONE)}
+    seen["failed"] = failed_requests(tools, url)
+    seen["math"] = tools.js(MATH)
+    seen["fit"] = tools.js(FIT)
+    seen["outline"] = tools.js(OUTLINE)
+    if explorer:
+        before = tools.js(EXPLORER)
+        tools.js(MOVE_SLIDER)
+        seen["explorer"] = (before, tools.js(EXPLORER))
+    return seen
+
+
+@pytest.fixture(scope="module")
+def visits(server, browser):
+    """``{width: {page name: visit(...)}}``: the front page and every chapter page,
+    each loaded once at 1280 px and once at 390 px."""
+    base, site = server
+    names = ["index.html"] + sorted(p.name for p in site.glob("[0-9][0-9]_*.html"))
+    explorers = {
+        n for n in names if "data-values=" in (site / n).read_text(encoding="utf-8")
+    }
+    seen = {}
+    for width in WIDTHS:
+        browser.call(
+            "Emulation.setDeviceMetricsOverride",
+            width=width,
+            height=900,
+            deviceScaleFactor=1,
+            mobile=width < 500,
+        )
+        try:
+            seen[width] = {
+                n: visit(browser, base + n, n in explorers and width == WIDTHS[0])
+                for n in names
+            }
+        finally:
+            browser.call("Emulation.clearDeviceMetricsOverride")
+    return seen
+
+
+def test_the_visits_cover_every_page(server, visits):
+    _, site = server
+    names = ["index.html"] + sorted(p.name for p in site.glob("[0-9]*.html"))
+    for width in WIDTHS:
+        assert sorted(visits[width]) == sorted(names), width
+
+
+@pytest.mark.parametrize("width", WIDTHS)
+def test_every_student_page_loads_offline_with_math_typeset(visits, width):
+    report = visits[width]
+    assert {n: r["math_started"] for n, r in report.items()} == dict.fromkeys(
+        report, True
+    ), "MathJax did not start"
+    assert {n: r["failed"] for n, r in report.items() if r["failed"]} == {}
+    for name, r in report.items():
+        math, typeset, errors, title = r["math"]
+        assert "rlbook" in title, name
+        if name != "index.html":
+            assert math > 0 and typeset == math, (name, math, typeset)
+            assert errors == 0, (name, errors)
+
+
+def test_one_slider_explorer_changes_frame(visits):
+    report = visits[WIDTHS[0]]
+    pages = [n for n, r in report.items() if "explorer" in r]
+    assert pages, (
+        "no one-slider explorer in the student book: the chapters were executed "
+        "before explorers carried their recipe (re-execute them)"
+    )
+    for name in pages:
+        assert report[name]["failed"] == []
+        before, after = report[name]["explorer"]
+        assert before[0] == after[0] == 1, name  # one frame shown at a time
+        assert before[3] > 0 and after[3] > 0, name  # the images decoded
+        assert before[2] != after[2], name  # another frame
+        assert before[4] != after[4] and before[5] != after[5], name
+
+
+@pytest.mark.parametrize("width", WIDTHS)
+def test_display_equations_fit_or_scroll(visits, width):
     """Every display equation is within its box, or its box scrolls sideways to
     all of it; the page itself never scrolls sideways."""
-    base, site = server
-    browser.call(
-        "Emulation.setDeviceMetricsOverride",
-        width=width,
-        height=900,
-        deviceScaleFactor=1,
-        mobile=width < 500,
-    )
-    try:
-        cut, sideways, measured = [], [], 0
-        for name in ["index.html"] + sorted(p.name for p in site.glob("[0-9]*.html")):
-            assert open_page(browser, base + name) == []
-            page_width, window, maths = browser.js(FIT)
-            if page_width > window:
-                sideways.append(f"{name}: page {page_width} px > {window} px")
-            for content, client, scrolls, text in maths:
-                measured += 1
-                if content > client + 1 and not scrolls:
-                    cut.append(f"{name}: {content} px in {client} px: {text}")
-        assert measured > 20
-        assert cut == [] and sideways == []
-    finally:
-        browser.call("Emulation.clearDeviceMetricsOverride")
+    cut, sideways, measured = [], [], 0
+    for name, r in visits[width].items():
+        assert r["failed"] == [], name
+        page_width, window, maths = r["fit"]
+        if page_width > window:
+            sideways.append(f"{name}: page {page_width} px > {window} px")
+        for content, client, scrolls, text in maths:
+            measured += 1
+            if content > client + 1 and not scrolls:
+                cut.append(f"{name}: {content} px in {client} px: {text}")
+    assert measured > 20
+    assert cut == [] and sideways == []
 
 
 def test_search_summaries_show_no_raw_tex_or_theme_text(server, browser):
@@ -201,26 +244,14 @@ def test_search_summaries_show_no_raw_tex_or_theme_text(server, browser):
     assert "Light" not in text and "System Settings" not in text
 
 
-def test_outline_fits_at_1280_px(server, browser):
+def test_outline_fits_at_1280_px(visits):
     """No chapter's right-hand outline runs off its column at 1280 px."""
-    base, site = server
-    browser.call(
-        "Emulation.setDeviceMetricsOverride",
-        width=1280,
-        height=900,
-        deviceScaleFactor=1,
-        mobile=False,
-    )
-    try:
-        wide = []
-        for path in sorted(site.glob("[0-9][0-9]_*.html")):
-            assert open_page(browser, base + path.name) == []
-            box = browser.js(
-                "(() => { const t = document.querySelector('.bd-sidebar-secondary');"
-                " return t ? [t.scrollWidth, t.clientWidth] : [0, 0]; })()"
-            )
-            if box[0] > box[1] + 1:
-                wide.append(f"{path.name}: {box[0]} px in {box[1]} px")
-        assert wide == []
-    finally:
-        browser.call("Emulation.clearDeviceMetricsOverride")
+    wide = []
+    for name, r in visits[1280].items():
+        if name == "index.html":
+            continue
+        assert r["failed"] == [], name
+        box = r["outline"]
+        if box[0] > box[1] + 1:
+            wide.append(f"{name}: {box[0]} px in {box[1]} px")
+    assert wide == []

@@ -23,7 +23,7 @@ import nbformat
 import pytest
 from _book import ROOT, book
 
-from rlbook.course import check_cell_indices
+from rlbook.course import chapter_info, check_cell_indices
 from rlbook.course.pack import PACK_NAME
 
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
@@ -44,13 +44,21 @@ def _run(path: str) -> dict:
     return nb
 
 
+def _seconds(path: Path) -> float:
+    """The run time a chapter's header gives ("about 20 s", "about 2 min")."""
+    number, unit = chapter_info(json.loads(path.read_text("utf-8")))["time"].split()[1:]
+    return float(number) * (60 if unit == "min" else 1)
+
+
 @functools.cache
 def executed() -> dict:
     folder = book()["out"] / "notebooks"
-    paths = [str(folder / p.name) for p in NOTEBOOKS]
+    # the longest chapters first, so that the two kernels finish close together
+    order = sorted(NOTEBOOKS, key=_seconds, reverse=True)
+    paths = [str(folder / p.name) for p in order]
     with ProcessPoolExecutor(max_workers=2) as pool:
         runs = list(pool.map(_run, paths))
-    return {p.name: nb for p, nb in zip(NOTEBOOKS, runs, strict=True)}
+    return {p.name: nb for p, nb in zip(order, runs, strict=True)}
 
 
 def _lines(cell) -> list[str]:

@@ -31,7 +31,7 @@ def server():
         yield url, site
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def browser():
     with chromium(CHROMIUM) as tools:
         yield tools

@@ -3,10 +3,7 @@ build (into a previous build's folder, which it replaces) is compared with the
 run's shared one, ``_book.book()``. In a file of its own so that, under
 pytest-xdist, it builds on one worker while the shared build runs on another."""
 
-import shutil
-
 from _book import ROOT, book
-from test_course_site import _pdf_text
 
 from rlbook.course import build_site
 
@@ -22,17 +19,10 @@ def test_two_builds_are_identical_and_replace_the_folder(tmp_path):
     a = {p.relative_to(first): p for p in first.rglob("*") if p.is_file()}
     b = {p.relative_to(again): p for p in again.rglob("*") if p.is_file()}
     assert sorted(a) == sorted(b)
-    differ = [
-        str(k)
-        for k in sorted(a)
-        if k.suffix != ".pdf" and a[k].read_bytes() != b[k].read_bytes()
-    ]
+    # every file byte for byte, the PDFs included: this build prints while the
+    # shared one builds on the other worker, so the two PDFs come from a busy machine
+    differ = [str(k) for k in sorted(a) if a[k].read_bytes() != b[k].read_bytes()]
     assert differ == []
-    # the PDFs: Chromium's print of a page under heavy load is not always the same
-    # bytes (layout settles a frame apart), so they are compared by their text
-    if shutil.which("pdftotext") is not None:
-        pdfs = [k for k in sorted(a) if k.suffix == ".pdf"]
-        assert pdfs and all(_pdf_text(a[k]) == _pdf_text(b[k]) for k in pdfs)
     leaks = [
         str(k)
         for k in sorted(a)

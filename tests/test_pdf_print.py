@@ -1,23 +1,19 @@
-"""The printed book: every display equation fits the printed column, and a page
-prints to the same bytes every time, also on a busy machine. Headless Chromium
-(Debian's ``chromium``) driven through ``rlbook.course.pdf``."""
+"""The printed book: every display equation fits the printed column, and inline
+math sits on the text's baseline. Headless Chromium (Debian's ``chromium``) driven
+through ``rlbook.course.pdf``. That a build prints the same bytes every time, on a
+busy machine too, is tests/test_course_build_twice.py's check."""
 
-import hashlib
 import shutil
-import subprocess
-import sys
 
 import pytest
-from _book import ROOT, book
+from _book import book
 
-from rlbook.course import build_site
 from rlbook.course.pdf import (
     MATH_DONE,
     PRINT_WIDTH,
     SETTLE,
     chromium,
     prepare_print,
-    print_pdf,
     serve,
 )
 
@@ -73,54 +69,6 @@ def test_every_display_equation_fits_the_printed_column(site):
     assert not report, f"display equations past the printed column: {report}"
     assert scaled["03_dynamic_programming.html"] >= 1
     assert scaled["06_policy_gradients.html"] >= 1
-
-
-def busy(n):
-    """``n`` processes spinning on a core each (the caller ends them)."""
-    spin = [sys.executable, "-c", "while True: pass"]
-    return [subprocess.Popen(spin) for _ in range(n)]
-
-
-@pytest.fixture(scope="module")
-def whole_book(tmp_path_factory):
-    """The student edition's whole-book page (Sphinx's single-page build, what
-    the build prints to ``rlbook-student.pdf``), captured from a build whose
-    printing is skipped: ``(site folder, page)``."""
-    import rlbook.course.pdf as pdf
-
-    tmp = tmp_path_factory.mktemp("whole-book")
-    kept = tmp / "student"
-
-    def keep(single, page, target, timeout=600):
-        if target.name == "rlbook-student.pdf":
-            shutil.copytree(single, kept)
-        target.write_bytes(b"%PDF-")
-        return target
-
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(pdf, "print_pdf", keep)
-        build_site(ROOT / "notebooks", tmp / "book", pdf=True)
-    return kept, "index.html"
-
-
-def test_the_whole_book_prints_to_the_same_bytes_under_load(whole_book, tmp_path):
-    """Two prints of the whole student book, with both cores kept busy by two
-    other processes, are byte-identical. (Before the page was laid out at the
-    print width first, three such prints gave three different files.)"""
-    folder, page = whole_book
-    spinning = busy(2)
-    try:
-        digests = [
-            hashlib.sha256(
-                print_pdf(folder, page, tmp_path / f"{k}.pdf").read_bytes()
-            ).hexdigest()
-            for k in range(2)
-        ]
-    finally:
-        for proc in spinning:
-            proc.kill()
-            proc.wait()
-    assert digests[0] == digests[1]
 
 
 #: a paragraph of the page's own text style, "xnu x xnu n xnu u xnu" with the

@@ -15,8 +15,8 @@ from the executed chapters (nothing is re-executed unless ``--execute``):
   state cleared) and ``<out>/data/``, so their ``../data/...`` paths resolve.
 
 Every page works offline (math from a local MathJax 3, explorers as frames
-rendered at build time) and two builds of one commit are identical (the PDFs in
-their text). The PDFs
+rendered at build time) and two builds of one commit are identical, byte for byte.
+The PDFs
 (Sphinx's single-page build printed by headless chromium) are made when chromium
 is on PATH, unless ``--no-pdf``. The output folder is replaced as a whole (the old
 one is moved aside first), so it must be new, empty or a previous build, and not

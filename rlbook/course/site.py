@@ -120,7 +120,7 @@ the class: it is a folder of static pages that works from any web server or as
 plain files, offline, and it holds the student pack (`rlbook-course.zip`) and
 {student_pdf}. Keep `_build/instructor/` to yourself and your teaching assistants:
 it shows every solution{instructor_pdf}. Both folders are rebuilt from one commit
-byte for byte (the PDFs in their text), so a rebuild changes only what the chapters
+byte for byte, so a rebuild changes only what the chapters
 changed.
 """
 

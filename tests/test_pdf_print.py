@@ -23,11 +23,15 @@ pytestmark = pytest.mark.skipif(
     reason="no chromium on PATH (Debian: apt-get install -y chromium; .ci/run does)",
 )
 
-#: each display equation's content and box (left, right, in CSS px) and its zoom
+#: each display equation's content and room (left, right, in CSS px) and its zoom:
+#: an untagged one's ``mjx-math`` within its container, a tagged (full-width) one's
+#: container within the ``div.math`` holding it (as ``FIT_MATH`` measures them)
 MEASURE = """[...document.querySelectorAll('mjx-container[display="true"]')].map(c => {
-    const math = c.querySelector('mjx-math');
-    const m = math.getBoundingClientRect(), box = c.getBoundingClientRect();
-    return [m.left, m.right, box.left, box.right, math.style.zoom];
+    const tagged = c.getAttribute('width') === 'full';
+    const content = tagged ? c : c.querySelector('mjx-math');
+    const m = content.getBoundingClientRect();
+    const box = (tagged ? c.parentElement : c).getBoundingClientRect();
+    return [m.left, m.right, box.left, box.right, content.style.zoom];
 })"""
 
 

@@ -114,24 +114,31 @@ SETTLE = """(async () => {
 })()"""
 
 
-#: Scales down every display equation wider than its box (less an equation number
-#: beside it) with CSS ``zoom`` on its ``mjx-math``, by the ratio of the two widths
-#: rounded down to 1/1000; the others are left alone. Measures the page as it is
-#: laid out when it runs (:func:`prepare_print` sets the print width first); its
-#: value lists ``[index, content width, box width, zoom]`` of the scaled ones.
+#: Scales down every display equation wider than its room with CSS ``zoom``, by
+#: the ratio of the two widths rounded down to 1/1000; the others are left alone.
+#: An untagged equation's ``mjx-math`` is measured against its box (less a Sphinx
+#: equation number beside it) and zoomed; an equation with a ``\tag`` is a
+#: full-width ``mjx-container`` whose MathJax-set ``min-width`` (the equation and its
+#: label) may overflow the ``div.math`` holding it, so that container is measured
+#: against the ``div.math`` and zoomed. Measures the page as it is laid out when it
+#: runs (:func:`prepare_print` sets the print width first); its value lists
+#: ``[index, content width, room, zoom]`` of the scaled ones.
 FIT_MATH = """(() => {
     const fitted = [];
     document.querySelectorAll('mjx-container[display="true"]').forEach((c, i) => {
         const math = c.querySelector('mjx-math');
         if (!math) return;
-        math.style.zoom = '';
+        const tagged = c.getAttribute('width') === 'full';
+        const target = tagged ? c : math;
+        target.style.zoom = '';
+        const box = tagged ? c.parentElement : c;
         const number = c.parentElement.querySelector(':scope > .eqno');
         const aside = number ? number.getBoundingClientRect().width : 0;
-        const room = c.clientWidth - aside;
-        const need = math.getBoundingClientRect().width;
+        const room = box.clientWidth - aside;
+        const need = target.getBoundingClientRect().width;
         if (need > room) {
             const zoom = Math.floor(room / need * 1000) / 1000;
-            math.style.zoom = String(zoom);
+            target.style.zoom = String(zoom);
             fitted.push([i, Math.ceil(need), Math.floor(room), zoom]);
         }
     });

@@ -38,7 +38,6 @@ the :class:`rlbook.pg.GaussianPolicy`.
 from __future__ import annotations
 
 import copy
-import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -57,7 +56,12 @@ from rlbook._validate import (
     check_widths,
 )
 from rlbook.dqn import _fast_step
-from rlbook.evaluation import check_seeds
+from rlbook.evaluation import (
+    SOLVED_EPISODES,
+    check_seeds,
+    return_bound,
+    solved_check,
+)
 from rlbook.nn import MLP, Adam, clip_grad_norm
 from rlbook.pg import (
     GaussianPolicy,
@@ -65,7 +69,7 @@ from rlbook.pg import (
     MLPSoftmaxPolicy,
     softmax,
 )
-from rlbook.rollout import TrainingRun, make_history, run_episode
+from rlbook.rollout import TrainingRun, make_history
 
 __all__ = [
     "EXTRA_COLUMNS",
@@ -125,12 +129,15 @@ class PPOConfig:
         Initial log σ of a Gaussian policy.
     learn_std : bool
         Learn log σ (False: keep the initial σ, a fixed exploration noise).
-    early_stop_return : float or None
-        Stop once every one of ``early_stop_episodes`` greedy check episodes
-        (seeds :func:`rlbook.evaluation.check_seeds`) returns at least this; a
-        check runs after an update whose rollout finished an episode that
-        reached it, at most once every ``early_stop_every`` env steps, and gives
-        up at its first failing episode. None: use the whole budget.
+    early_stop_return, early_stop_episodes, early_stop_every
+        The early-stop check (:func:`rlbook.evaluation.solved_check`): the greedy
+        policy plays up to ``early_stop_episodes`` episodes on the seeds of
+        :func:`rlbook.evaluation.check_seeds` and passes when their mean return
+        is at least ``early_stop_return`` (475 over 100: the protocol's
+        "solved"); it gives up as soon as that mean is out of reach. A check runs
+        after an update whose rollout finished an episode reaching
+        ``early_stop_return``, at most once every ``early_stop_every`` env steps;
+        every step it plays is counted. None: no checks, use the whole budget.
     """
 
     policy: str = "mlp"
@@ -155,8 +162,8 @@ class PPOConfig:
     init_log_std: float = 0.0
     learn_std: bool = True
     early_stop_return: float | None = 475.0
-    early_stop_episodes: int = 10
-    early_stop_every: int = 2_048
+    early_stop_episodes: int = SOLVED_EPISODES
+    early_stop_every: int = 4_096
 
     def __post_init__(self) -> None:
         check_choice(self.policy, "policy", ("mlp", "linear"))
@@ -607,44 +614,51 @@ def _update(agent: PPOAgent, opts: tuple, batch: dict, cfg: PPOConfig) -> dict:
 
 class _Log:
     """The finished episodes, the per-update diagnostics and the early-stop
-    checks (greedy episodes on a copy of the env, their steps counted)."""
+    checks (:func:`rlbook.evaluation.solved_check` on a copy of the env, so they
+    change nothing in training; every step they play counted)."""
 
-    def __init__(self, cfg: PPOConfig, seed: int, env: Any) -> None:
-        self.cfg, self.seed = cfg, seed
+    def __init__(self, cfg: PPOConfig, seed: int, env: Any, on_solved: Any) -> None:
+        self.cfg, self.seed, self.on_solved = cfg, seed, on_solved
         self.check_env = copy.deepcopy(env)
+        self.bound = return_bound(env)
         self.episodes: list[tuple] = []
         self.updates: list[dict] = []
         self.checks: dict[int, float] = {}  # episode index -> mean check return
-        self.eval_steps, self.last_check, self.start = 0, -np.inf, time.perf_counter()
+        self.eval_steps, self.last_check = 0, -np.inf
+        self.stop_steps: int | None = None
+        self.stop_eval_steps: int | None = None
 
     def end_update(self, agent, update: int, steps: int, diag: dict, lr: float) -> bool:
-        """Record an update; True when its early-stop check passed."""
+        """Record an update; True when the run should end: its early-stop check
+        passed and no ``on_solved`` asks to go on (which is then called once, and
+        no further checks run)."""
         self.updates.append({"update": update, "step": steps, "lr": lr, **diag})
         cfg = self.cfg
         new = [e for e in self.episodes if e[4] == update]
         if (
             cfg.early_stop_return is None
+            or self.stop_steps is not None
             or not new
             or max(e[0] for e in new) < cfg.early_stop_return
             or steps - self.last_check < cfg.early_stop_every
         ):
             return False
         self.last_check = steps
-        returns = []
-        k = len(self.checks)
-        for s in check_seeds(self.seed, k, cfg.early_stop_episodes):
-            res = run_episode(agent, self.check_env, s)
-            self.eval_steps += res.length
-            returns.append(res.episode_return)
-            if res.episode_return < cfg.early_stop_return:
-                break
-        self.checks[len(self.episodes) - 1] = float(np.mean(returns))
-        return (
-            len(returns) == cfg.early_stop_episodes
-            and min(returns) >= cfg.early_stop_return
+        seeds = check_seeds(self.seed, len(self.checks), cfg.early_stop_episodes)
+        ev = solved_check(
+            agent, self.check_env, seeds, cfg.early_stop_return, max_return=self.bound
         )
+        self.eval_steps += ev.steps
+        self.checks[len(self.episodes) - 1] = ev.mean_return
+        if not ev.solved(cfg.early_stop_return, cfg.early_stop_episodes):
+            return False
+        self.stop_steps, self.stop_eval_steps = steps, self.eval_steps
+        if self.on_solved is None:
+            return True
+        self.on_solved(agent)
+        return False
 
-    def history(self, agent: PPOAgent, steps: int, stopped: bool) -> pd.DataFrame:
+    def history(self, agent: PPOAgent, steps: int) -> pd.DataFrame:
         ups = pd.DataFrame(self.updates)
         agent.updates = ups
         cols = list(zip(*self.episodes, strict=True)) if self.episodes else [()] * 5
@@ -663,9 +677,10 @@ class _Log:
             env_steps=int(steps),
             eval_steps=int(self.eval_steps),
             total_env_steps=int(steps + self.eval_steps),
-            stopped_early=bool(stopped),
+            stopped_early=self.stop_steps is not None,
+            stop_env_steps=self.stop_steps,
+            stop_eval_steps=self.stop_eval_steps,
             early_stop_checks=len(self.checks),
-            wall_s=time.perf_counter() - self.start,
         )
         return h
 
@@ -675,6 +690,8 @@ def train_ppo(
     env_or_vector_env: Any,
     config: PPOConfig | None = None,
     seed: int = 0,
+    *,
+    on_solved: Any = None,
     **overrides: Any,
 ) -> TrainingRun:
     """Train a PPO-clip agent (the loop of the module docstring).
@@ -691,6 +708,10 @@ def train_ppo(
     seed : int
         Seeds the initial weights, the actions' sampling and minibatch shuffles
         (one ``default_rng(seed)``) and the first reset of each env.
+    on_solved : callable, optional
+        None: the first passing early-stop check ends the run. Otherwise
+        ``on_solved(agent)`` is called at that check and training goes on to the
+        budget with no further checks (:func:`rlbook.evaluation.two_views`).
     **overrides
         Fields of :class:`PPOConfig` to change, e.g. ``clip=None``.
 
@@ -704,7 +725,9 @@ def train_ppo(
         ``clip_frac``: that update's diagnostics; ``check_return``: the mean of an
         early-stop check run after it, NaN if none). ``history.attrs`` holds
         ``env_steps`` (training), ``eval_steps`` (check episodes),
-        ``total_env_steps``, ``stopped_early``, ``early_stop_checks``, ``wall_s``.
+        ``total_env_steps``, ``stopped_early``, ``stop_env_steps`` /
+        ``stop_eval_steps`` (at the passing check; None when none passed) and
+        ``early_stop_checks``.
 
     Raises
     ------
@@ -728,11 +751,11 @@ def train_ppo(
         Adam(agent.policy.params, lr=cfg.lr),
         Adam(agent.critic.params, lr=critic_lr),
     )
-    log = _Log(cfg, seed, envs[0])
+    log = _Log(cfg, seed, envs[0], on_solved)
     venv = _VecEnvs(envs, seed, log.episodes)
     per_update = len(envs) * cfg.n_steps
     n_updates = max(1, cfg.total_steps // per_update)
-    steps, stopped = 0, False
+    steps = 0
     for update in range(n_updates):
         frac = 1.0 - update / n_updates if cfg.anneal_lr else 1.0
         opts[0].lr, opts[1].lr = cfg.lr * frac, critic_lr * frac
@@ -740,6 +763,5 @@ def train_ppo(
         steps += per_update
         diag = _update(agent, opts, batch, cfg)
         if log.end_update(agent, update, steps, diag, opts[0].lr):
-            stopped = True
             break
-    return TrainingRun(agent, log.history(agent, steps, stopped))
+    return TrainingRun(agent, log.history(agent, steps))

@@ -9,6 +9,7 @@ from scipy import stats
 
 from rlbook import ppo
 from rlbook.envs import LinearQuadraticEnv
+from rlbook.evaluation import SOLVED_EPISODES
 from rlbook.nn import Adam, gradient_check
 from rlbook.pg import GaussianPolicy, MLPSoftmaxPolicy, gae
 from rlbook.ppo import PPOConfig, clipped_surrogate, gae_batch, train_ppo
@@ -286,8 +287,40 @@ def test_train_ppo_learns_cartpole_and_stops_early():
     run = train_ppo(gym.make("CartPole-v1"), seed=0, total_steps=40_000)
     h = run.history
     assert h.attrs["stopped_early"] and h.attrs["env_steps"] < 40_000
+    assert h.attrs["stop_env_steps"] == h.attrs["env_steps"]
+    assert h.attrs["stop_eval_steps"] == h.attrs["eval_steps"]
     assert h["check_return"].notna().sum() == h.attrs["early_stop_checks"]
-    assert h.attrs["eval_steps"] >= 10 * 475
+    # the passing check is the protocol's test: 100 greedy episodes, mean >= 475
+    assert h.attrs["eval_steps"] >= SOLVED_EPISODES * 475
+    assert h["check_return"].dropna().iloc[-1] >= 475
+
+
+def test_the_checks_change_nothing_in_training_and_on_solved_goes_on():
+    seen = []
+    kw = {"seed": 0, "total_steps": 40_960}
+    run = train_ppo(gym.make("CartPole-v1"), on_solved=seen.append, **kw)
+    plain = train_ppo(gym.make("CartPole-v1"), early_stop_return=None, **kw)
+    a = run.history.attrs
+    assert len(seen) == 1 and seen[0] is run.agent
+    assert a["stopped_early"] and a["env_steps"] == 40_960 > a["stop_env_steps"]
+    assert a["eval_steps"] == a["stop_eval_steps"]  # no check after the stop
+    assert run.history["return"].tolist() == plain.history["return"].tolist()
+    for k, w in plain.agent.policy.params.items():
+        np.testing.assert_array_equal(run.agent.policy.params[k], w)
+    assert plain.history.attrs["eval_steps"] == 0
+    assert plain.history.attrs["stop_env_steps"] is None
+
+
+def test_a_failing_check_gives_up_early():
+    class Left:
+        def greedy_action(self, state):
+            return 0
+
+    log = ppo._Log(PPOConfig(), 0, gym.make("CartPole-v1"), None)
+    log.episodes.append((500.0, 500, False, True, 0))
+    assert not log.end_update(Left(), 0, 4096, {}, 1e-3)
+    assert 0 < log.eval_steps < 20 * 12  # a few episodes, not 100
+    assert log.stop_steps is None and len(log.checks) == 1
 
 
 def test_train_ppo_accepts_a_sync_vector_env_and_box_actions():
@@ -368,10 +401,13 @@ def test_nan_actions_are_named():
 
 # ------------------------------------------------------------------ the experiment
 def test_experiment_rows(monkeypatch):
+    from rlbook.evaluation import RUN_COLUMNS
     from rlbook.experiments import EXPERIMENTS
     from rlbook.experiments import ppo as exp
 
     assert EXPERIMENTS["ppo"] is exp.EXPERIMENT
+    assert exp.SUMMARY_COLUMNS[: len(RUN_COLUMNS)] == RUN_COLUMNS
+    assert not any("wall" in c or c.endswith("_s") for c in exp.SUMMARY_COLUMNS)
     monkeypatch.setitem(
         exp.VARIANTS, "tiny", ("CartPole-v1", PPOConfig(total_steps=1024))
     )
@@ -380,15 +416,18 @@ def test_experiment_rows(monkeypatch):
         "tiny_lqr",
         ("lqr", PPOConfig(**{**exp.LQR_CONFIG.__dict__, "total_steps": 800})),
     )
-    monkeypatch.setattr(exp, "EVAL_EPISODES", 3)
     out = exp.run(seed=1, variant="tiny")
     row = out["summary"].iloc[0]
-    assert list(out["summary"].columns) == [*exp.SUMMARY_COLUMNS, "k1", "k2"]
-    assert row["env_steps"] == 1024 and row["counted_steps"] >= 1024
-    assert len(out["curves"]) == row["episodes"] and len(out["updates"]) == 2
+    assert list(out["summary"].columns) == list(exp.SUMMARY_COLUMNS)
+    assert row["final_env_steps"] == 1024 and not row["stopped"]
+    assert row["env_steps"] == 1024 and row["check_steps"] == 0
+    assert row["total_env_steps"] == 1024 + row["eval_steps"]
+    assert len(out["curves"]) and len(out["updates"]) == 2
     lqr = exp.run(seed=1, variant="tiny_lqr")["summary"].iloc[0]
     K = LinearQuadraticEnv().optimal_gain()[0]
     want = np.hypot(lqr["k1"] - K[0], lqr["k2"] - K[1]) / np.linalg.norm(K)
     assert lqr["gain_error"] == pytest.approx(want, rel=1e-3)
+    assert set(exp.VARIANTS) >= {"ac_lr_x1", "ac_lr_x10"}
+    assert exp.VARIANTS["ac_lr_x10"][1].lr == 10 * exp.VARIANTS["ac_lr_x1"][1].lr
     with pytest.raises(ValueError, match="variant must be one of"):
         exp.run_variant("nope", 0)

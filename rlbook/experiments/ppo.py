@@ -1,10 +1,15 @@
 """Chapter 7's PPO over many seeds: ``data/ppo_summary.csv``, ``data/ppo_curves.csv``
 and ``data/ppo_updates.csv``.
 
-``python -m rlbook.experiments ppo`` trains every variant once per seed (default
-0-9) and evaluates the greedy policy on 100 episodes of
-:func:`rlbook.evaluation.eval_seeds`, disjoint from training and from the
-early-stop checks. The variants:
+``python -m rlbook.experiments ppo --workers 1`` trains every variant once per seed
+(default 0-9; the defaults were tuned on seeds 0-4, 5-9 are held out) and writes one
+summary row per run with the columns of :data:`rlbook.evaluation.RUN_COLUMNS`: the
+two views of :func:`rlbook.evaluation.two_views`, at the early stop (a check of up to
+100 greedy episodes with mean return >= 475, :func:`rlbook.evaluation.solved_check`)
+and after the fixed budget, each evaluated on 100 greedy episodes of
+:func:`rlbook.evaluation.eval_seeds`, every check and evaluation step counted. No
+wall-clock seconds are stored (``benchmarks/bench_learners.py`` times PPO beside the
+other learners). The variants:
 
 * CartPole-v1, the ablations of :class:`rlbook.ppo.PPOConfig` (the defaults, then
   one field changed each): ``default``; ``no_clip`` (``clip=None``, unconstrained
@@ -12,17 +17,23 @@ early-stop checks. The variants:
   epochs per batch); ``epochs_1`` / ``epochs_10`` (the default has
   4); ``entropy`` (``ent_coef=0.01``: the default has the bonus off);
   ``episode_norm`` (advantages standardised per episode segment instead of over
-  the whole batch); ``lr_x10`` (the learning rate ×10). Each with the greedy
-  early stop and a budget of 100 000 training steps.
+  the whole batch); ``lr_x10`` (the learning rate ×10). Budget: 100 000 training
+  steps.
+* ``ac_lr_x1`` / ``ac_lr_x10``: §7.1's collapse, chapter 6's actor-critic
+  (:func:`rlbook.pg.train_actor_critic` with its defaults) and the same with the
+  actor's learning rate ×10.
 * ``lqr``: a linear Gaussian policy on :class:`rlbook.envs.LinearQuadraticEnv`
-  (:data:`LQR_CONFIG`), its gain ``K = -W^T`` against ``optimal_gain()``.
+  (:data:`LQR_CONFIG`), its gain ``K = -W^T`` against ``optimal_gain()``
+  (``gain_error``, ``k1``, ``k2``).
 * ``pendulum``: an MLP Gaussian policy on Pendulum-v1 (:data:`PENDULUM_CONFIG`),
   200 000 steps, no early stop.
+
+The LQR and Pendulum-v1 runs make no checks (their ``solved_*`` are False: 475 is
+CartPole's bar); their result is ``final_eval_return``.
 """
 
 from __future__ import annotations
 
-import time
 from typing import Any
 
 import gymnasium as gym
@@ -30,10 +41,10 @@ import numpy as np
 import pandas as pd
 
 from rlbook.envs import LinearQuadraticEnv
-from rlbook.evaluation import eval_seeds, evaluate_greedy
-from rlbook.experiments import Experiment, solved_per_variant
+from rlbook.evaluation import RUN_COLUMNS, two_views, views_line
+from rlbook.experiments import Experiment
+from rlbook.pg import ActorCriticConfig, train_actor_critic
 from rlbook.ppo import PPOConfig, train_ppo
-from rlbook.timing import calibration_ms
 
 __all__ = [
     "EXPERIMENT",
@@ -81,8 +92,9 @@ PENDULUM_CONFIG = PPOConfig(
     early_stop_return=None,
 )
 
-#: variant -> (env id or "lqr", config)
-VARIANTS: dict[str, tuple[str, PPOConfig]] = {
+#: variant -> (env id or "lqr", config): a PPOConfig, or an ActorCriticConfig
+#: for chapter 6's actor-critic
+VARIANTS: dict[str, tuple[str, Any]] = {
     "default": ("CartPole-v1", PPOConfig()),
     "no_clip": ("CartPole-v1", PPOConfig(clip=None)),
     "no_clip_epochs_10": ("CartPole-v1", PPOConfig(clip=None, epochs=10)),
@@ -91,29 +103,14 @@ VARIANTS: dict[str, tuple[str, PPOConfig]] = {
     "entropy": ("CartPole-v1", PPOConfig(ent_coef=0.01)),
     "episode_norm": ("CartPole-v1", PPOConfig(normalize="episode")),
     "lr_x10": ("CartPole-v1", PPOConfig(lr=PPOConfig().lr * 10)),
+    "ac_lr_x1": ("CartPole-v1", ActorCriticConfig()),
+    "ac_lr_x10": ("CartPole-v1", ActorCriticConfig(lr=ActorCriticConfig().lr * 10)),
     "lqr": ("lqr", LQR_CONFIG),
     "pendulum": ("Pendulum-v1", PENDULUM_CONFIG),
 }
 
-#: one row per variant and seed
-SUMMARY_COLUMNS = (
-    "variant",
-    "seed",
-    "env_steps",
-    "check_steps",
-    "counted_steps",
-    "episodes",
-    "stopped_early",
-    "wall_s",
-    "eval_return",
-    "eval_steps",
-    "solved",
-    "gain_error",
-    "calibration_ms",
-)
-
-EVAL_EPISODES = 100
-SOLVED = 475.0
+#: one row per variant and seed: the two views, then the LQR's gain
+SUMMARY_COLUMNS = (*RUN_COLUMNS, "gain_error", "k1", "k2")
 
 
 def lqr_gain(run: Any) -> np.ndarray:
@@ -125,58 +122,46 @@ def _make(env_id: str) -> Any:
     return LinearQuadraticEnv() if env_id == "lqr" else gym.make(env_id)
 
 
-def run_variant(variant: str, seed: int) -> dict[str, pd.DataFrame]:
-    """Train one :data:`VARIANTS` entry, evaluate it on 100 greedy episodes of
-    ``eval_seeds(seed)``; the summary row, the per-episode curve and the
-    per-update diagnostics."""
+def run_variant(variant: str, seed: int) -> dict[str, Any]:
+    """Train one :data:`VARIANTS` entry with ``seed`` and report both views
+    (:func:`rlbook.evaluation.two_views`): the summary row
+    (:data:`SUMMARY_COLUMNS`), the per-episode curve and the per-update
+    diagnostics (none for the actor-critic)."""
     if variant not in VARIANTS:
         raise ValueError(f"variant must be one of {sorted(VARIANTS)}, got {variant!r}")
     env_id, cfg = VARIANTS[variant]
-    start = time.perf_counter()
-    run = train_ppo(_make(env_id), cfg, seed=seed)
-    wall = time.perf_counter() - start
-    ev = evaluate_greedy(run.agent, _make(env_id), eval_seeds(seed, EVAL_EPISODES))
-    a = run.history.attrs
-    err = np.nan
+    train = train_ppo if isinstance(cfg, PPOConfig) else train_actor_critic
+
+    def fit(on_solved):
+        return train(_make(env_id), cfg, seed=seed, on_solved=on_solved)
+
+    row, result = two_views(fit, lambda: _make(env_id), seed)
+    row = {"variant": variant, **row}
     if env_id == "lqr":
-        K = LinearQuadraticEnv().optimal_gain()
-        err = float(np.linalg.norm(lqr_gain(run) - K) / np.linalg.norm(K))
-    row = {
-        "variant": variant,
-        "seed": seed,
-        "env_steps": a["env_steps"],
-        "check_steps": a["eval_steps"],
-        "counted_steps": a["total_env_steps"],
-        "episodes": len(run.history),
-        "stopped_early": a["stopped_early"],
-        "wall_s": round(wall, 3),
-        "eval_return": round(ev.mean_return, 3),
-        "eval_steps": ev.steps,
-        "solved": bool(env_id == "CartPole-v1" and ev.solved()),
-        "gain_error": round(err, 6) if env_id == "lqr" else np.nan,
-    }
-    if env_id == "lqr":
-        K = lqr_gain(run)[0]
-        row.update(k1=round(float(K[0]), 5), k2=round(float(K[1]), 5))
-    curve = run.history.copy()
+        K, Kp = LinearQuadraticEnv().optimal_gain(), lqr_gain(result)
+        err = float(np.linalg.norm(Kp - K) / np.linalg.norm(K))
+        row.update(gain_error=round(err, 6), k1=round(float(Kp[0, 0]), 5))
+        row.update(k2=round(float(Kp[0, 1]), 5))
+    curve = result.history.drop(columns="time_s", errors="ignore")
     curve.insert(0, "seed", seed)
     curve.insert(0, "variant", variant)
-    ups = run.agent.updates.round(6)
+    ups = getattr(result.agent, "updates", pd.DataFrame()).round(6)
     ups.insert(0, "seed", seed)
     ups.insert(0, "variant", variant)
     return {"summary": row, "curves": curve.round(6), "updates": ups}
 
 
 def run(*, seed: int, variant: str) -> dict[str, pd.DataFrame]:
-    """One job of the runner (BLAS limited to one thread when threadpoolctl is
-    installed: the matrices are small and the workers run side by side)."""
-    cal = calibration_ms(repeat=3)
+    """One job of the runner: a summary row, the curve and the updates of one run."""
     frames = run_variant(variant, seed)
-    row = frames["summary"]
-    row["calibration_ms"] = round(cal, 1)
-    cols = list(SUMMARY_COLUMNS) + ["k1", "k2"]
-    frames["summary"] = pd.DataFrame([row]).reindex(columns=cols)
+    frames["summary"] = pd.DataFrame([frames["summary"]]).reindex(
+        columns=SUMMARY_COLUMNS
+    )
     return frames
+
+
+def _summary(frames: dict[str, pd.DataFrame]) -> str:
+    return views_line(frames["summary"])
 
 
 EXPERIMENT = Experiment(
@@ -190,5 +175,5 @@ EXPERIMENT = Experiment(
     },
     default_seeds="0-9",
     variants=tuple(VARIANTS),
-    summary=solved_per_variant,
+    summary=_summary,
 )

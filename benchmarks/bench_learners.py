@@ -1,4 +1,4 @@
-"""Wall time of chapters 5 and 6's learners, measured in one interleaved run.
+"""Wall time of chapters 5, 6 and 7's learners, measured in one interleaved run.
 
     python benchmarks/bench_learners.py [--seeds 0-2] [--out data/bench_learners.csv]
 
@@ -16,7 +16,7 @@ run: the seconds, both calibrations, the flag, the seconds scaled to the referen
 machine (``seconds * 25 / mean calibration``), and the counted steps
 (``env_steps``, ``eval_steps``, ``total_env_steps``). The summary per learner uses
 the unflagged runs only. ``--out`` writes the table as CSV (the committed
-``data/bench_learners.csv``, which chapters 5, 6 and 9 quote).
+``data/bench_learners.csv``, which chapters 5, 6, 7 and 9 quote).
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ sys.path.insert(0, str(ROOT))
 from rlbook.dqn import train_dqn  # noqa: E402
 from rlbook.experiments import parse_seeds, write_csv_atomic  # noqa: E402
 from rlbook.pg import train_actor_critic, train_reinforce  # noqa: E402
+from rlbook.ppo import train_ppo  # noqa: E402
 from rlbook.timing import REFERENCE_MS, calibration_ms  # noqa: E402
 
 #: learner -> how to train it with its defaults on CartPole-v1
@@ -43,6 +44,7 @@ LEARNERS = {
     "dqn (Double DQN)": lambda seed: train_dqn(gym.make("CartPole-v1"), seed=seed),
     "reinforce": lambda seed: train_reinforce(gym.make("CartPole-v1"), seed=seed),
     "actor_critic": lambda seed: train_actor_critic(gym.make("CartPole-v1"), seed=seed),
+    "ppo": lambda seed: train_ppo(gym.make("CartPole-v1"), seed=seed),
 }
 #: a run whose calibration moved by more than this fraction is flagged
 MAX_DRIFT = 0.20

@@ -5,8 +5,8 @@ Each notebook is executed in a fresh kernel with nbclient (as nbval does), from 
 own folder. Prints the median of ``--repeat`` runs per notebook, its ratio to the
 kernel start-up baseline measured in the same run, the course total and the
 machine's calibration figure (``rlbook.timing``) at the start and at the end.
-Goals on the reference machine (calibration about 25 ms): each chapter under 30 s,
-the course under 4 minutes. The times are also scaled to that machine by the
+Goals on the reference machine (calibration about 25 ms): each chapter under 20 s,
+the course under 2 minutes. The times are also scaled to that machine by the
 calibration ratio, using the faster of the two figures (the worst case when the
 machine's speed drifts during the run).
 
@@ -148,12 +148,12 @@ def measure(repeat: int) -> pd.DataFrame:
     print(f"{'notebook':40s} {'seconds':>8s} {'x empty':>8s} {'at ref.':>8s}")
     print(f"{'(empty notebook: kernel start-up)':40s} {base:8.1f} {1:8.1f}")
     for name, t in rows:
-        flag = "" if t * scale <= 30 else "  OVER 30 s at the reference"
+        flag = "" if t * scale <= 20 else "  OVER 20 s at the reference"
         print(f"{name:40s} {t:8.1f} {t / base:8.1f} {t * scale:8.1f}{flag}")
     total = sum(t for _, t in rows)
     print(
         f"{'course total':40s} {total:8.1f} {total / base:8.1f} {total * scale:8.1f}"
-        + ("" if total * scale <= 240 else "  OVER 4 min at the reference")
+        + ("" if total * scale <= 120 else "  OVER 2 min at the reference")
     )
     return pd.DataFrame(
         [

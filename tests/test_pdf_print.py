@@ -10,8 +10,6 @@ from _book import book
 
 from rlbook.course.pdf import (
     MATH_DONE,
-    PRINT_WIDTH,
-    SETTLE,
     chromium,
     prepare_print,
     serve,
@@ -51,15 +49,7 @@ def test_every_display_equation_fits_the_printed_column(site):
             tools.call("Page.navigate", url=base + page)
             tools.wait_for("Page.loadEventFired")
             assert tools.js(MATH_DONE), page
-            fitted = prepare_print(tools)
-            tools.call(
-                "Emulation.setDeviceMetricsOverride",
-                width=PRINT_WIDTH,
-                height=900,
-                deviceScaleFactor=1,
-                mobile=False,
-            )
-            tools.js(SETTLE)
+            fitted = prepare_print(tools)  # leaves the window at the print width
             rows = tools.js(MEASURE)
             tools.call("Emulation.clearDeviceMetricsOverride")
             tools.call("Emulation.setEmulatedMedia", media="")

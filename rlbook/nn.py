@@ -55,7 +55,6 @@ halves the memory traffic and is what the DQN of chapter 5 trains with.
 
 from __future__ import annotations
 
-import copy
 import math
 import zipfile
 from collections.abc import Callable, Mapping, Sequence
@@ -403,17 +402,6 @@ class MLP:
             if i < n_linear - 1:
                 self.layers.append(act_cls(name=f"{activation} after layer {i + 1}"))
         self._flatten()
-
-    def __deepcopy__(self, memo: dict) -> MLP:
-        """A copy whose ``params`` and layers are again views of its own ``flat``
-        (a plain deep copy would leave them separate arrays, so an update of
-        ``flat`` would not reach the layers)."""
-        new = type(self).__new__(type(self))
-        memo[id(self)] = new
-        for key, value in self.__dict__.items():
-            setattr(new, key, copy.deepcopy(value, memo))
-        new._flatten()
-        return new
 
     @staticmethod
     def _relu(x: np.ndarray, out: np.ndarray) -> np.ndarray:

@@ -598,23 +598,3 @@ def test_losses_equal_the_plain_formulas_bit_for_bit(dtype, delta):
         assert np.array_equal(d, diff * (2.0 / diff.size))
     loss, d = huber_loss(np.float64(3.0), np.float64(0.0))  # 0-d inputs
     assert (loss, d) == (2.5, 1.0) and np.ndim(d) == 0
-
-
-def test_a_deep_copy_of_an_mlp_keeps_its_parameters_views_of_its_flat_vector():
-    """copy.deepcopy gives a network whose layers read its own ``flat``: an update
-    of the copy's ``flat`` moves the copy's outputs and not the original's."""
-    import copy
-
-    net = MLP([3, 5, 2], rng=np.random.default_rng(0))
-    twin = copy.deepcopy(net)
-    x = np.random.default_rng(1).normal(size=(4, 3))
-    before = net.forward(x)[0]
-    np.testing.assert_array_equal(twin.forward(x)[0], before)
-    twin.flat += 0.5
-    assert not np.array_equal(twin.forward(x)[0], before)
-    np.testing.assert_array_equal(net.forward(x)[0], before)
-    for name, view in twin.params.items():
-        assert np.shares_memory(view, twin.flat), name
-        assert not np.shares_memory(view, net.flat), name
-    dx, grads = twin.backward(np.ones((4, 2)), twin.forward(x)[1])
-    assert sorted(grads) == sorted(twin.params)

@@ -77,16 +77,21 @@ def _is_solution(cell) -> bool:
     return "solution" in cell.metadata.get("tags", [])
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
-def test_only_solution_cells_fail(path):
-    nb = executed()[path.name]
-    failed = [
+def _failed_cells(nb) -> list[str]:
+    """One line per error output of a code cell that is not a solution cell."""
+    return [
         f"cell {i}: {o.ename}: {o.evalue}"[:200]
         for i, c in enumerate(nb.cells)
         if c.cell_type == "code" and not _is_solution(c)
         for o in c.outputs
         if o.output_type == "error"
     ]
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_only_solution_cells_fail(path):
+    nb = executed()[path.name]
+    failed = _failed_cells(nb)
     assert not failed, f"{path.name}: cells that fail:\n" + "\n".join(failed)
 
 
@@ -223,11 +228,5 @@ def test_student_pack_installs_in_a_fresh_venv_and_runs_a_chapter(tmp_path):
     )
     nb = nbformat.read(root / "notebooks" / "ran.ipynb", as_version=4)
     assert all(c.execution_count for c in nb.cells if c.cell_type == "code")
-    failed = [
-        f"cell {i}: {o.ename}: {o.evalue}"[:200]
-        for i, c in enumerate(nb.cells)
-        if c.cell_type == "code" and not _is_solution(c)
-        for o in c.outputs
-        if o.output_type == "error"
-    ]
+    failed = _failed_cells(nb)
     assert failed == []

@@ -12,8 +12,15 @@ Two prints of the same page are the same bytes, also on a busy machine. They wer
 not when the page was laid out in the 1200 px window and Chromium had to lay it
 out again at the page's width inside ``Page.printToPDF``: on the whole book, under
 load, now and then one inline-code span sat 26/64 px off its line's baseline
-(the only difference between the files). Laid out at the print width and settled
-beforehand, the print has nothing left to change.
+(the only difference between the files). Laying the page out at the print width
+and settling it beforehand made that rarer, not rare enough: one span of
+monospace text (inline code or a code cell's line) still moved to a whole pixel,
+up to 38/64 px, in 4 of 24 prints of the whole instructor book (idle and busy),
+while ten prints from one loaded page were all the same. What moved was the
+page's layout history (MathJax, the unfolding, the scaling, fonts arriving), so
+the layout is now thrown away and made again from scratch (:data:`RELAYOUT`) once
+everything has settled: 21 of 21 prints were then the same bytes, on a machine
+with a load average of 10 on its 2 cores.
 """
 
 from __future__ import annotations
@@ -37,6 +44,7 @@ from typing import Any
 __all__ = [
     "FIT_MATH",
     "MATH_DONE",
+    "RELAYOUT",
     "DevTools",
     "chromium",
     "find_chromium",
@@ -111,6 +119,18 @@ SETTLE = """(async () => {
         await new Promise(r => setTimeout(r, 200));
     }
     return height;
+})()"""
+
+
+#: Throws the page's layout away and makes it again in one pass (the root element
+#: taken out of the layout and put back), so that what is printed does not depend on
+#: the order in which the page was laid out before; returns the new page height.
+RELAYOUT = """(() => {
+    const root = document.documentElement;
+    root.style.display = 'none';
+    void root.offsetHeight;
+    root.style.display = '';
+    return root.offsetHeight;
 })()"""
 
 
@@ -274,7 +294,8 @@ def prepare_print(tools: DevTools) -> list[list[float]]:
     every ``<details>`` unfolded (:data:`UNFOLD`), the window as wide as the
     printed column (:data:`PRINT_WIDTH`; it stays so), the wide equations scaled
     to that column (:data:`FIT_MATH`), and every font and image the layout needs
-    loaded (:data:`SETTLE`, before and after the scaling).
+    loaded (:data:`SETTLE`, before and after the scaling), and the layout made again
+    from scratch (:data:`RELAYOUT`) and settled once more.
 
     Returns
     -------
@@ -292,6 +313,8 @@ def prepare_print(tools: DevTools) -> list[list[float]]:
     )
     tools.js(SETTLE)
     fitted = tools.js(FIT_MATH)
+    tools.js(SETTLE)
+    tools.js(RELAYOUT)
     tools.js(SETTLE)
     return fitted
 

@@ -2,18 +2,40 @@
 the one source of the run times quoted in the README and the chapter headers.
 
 Each notebook is executed in a fresh kernel with nbclient (as nbval does), from its
-own folder. Prints the median of ``--repeat`` runs per notebook, its ratio to the
-kernel start-up baseline measured in the same run, the course total and the
-machine's calibration figure (``rlbook.timing``) at the start and at the end.
-Goals on the reference machine (calibration about 25 ms): each chapter under 20 s,
-the course under 2 minutes. The times are also scaled to that machine by the
-calibration ratio, using the faster of the two figures (the worst case when the
-machine's speed drifts during the run).
+own folder. The machine's speed drifts, so the calibration is not taken once for the
+whole run but around every execution (the protocol):
+
+1. The calibration (``rlbook.timing.calibration_ms``, the project's headline figure
+   ``python -m timeit "sum(range(1000000))"``) is measured right before and right
+   after each execution; the figure after one execution is the figure before the
+   next (nothing runs between them).
+2. Each execution is scaled to the reference machine (calibration 25 ms) by its own
+   two neighbouring figures, using the faster of the two: ``t * 25 / min(before,
+   after)``. The faster figure gives the larger time at the reference, so a slow
+   spell in the calibration (which reacts more strongly to a loaded machine than the
+   notebooks do) cannot make a chapter look faster than it is; the drift limit
+   bounds how much larger than the mean-based figure it can be.
+3. An execution whose two figures differ by more than ``--max-drift`` (relative to
+   the faster) is run again at once, at most ``--retries`` times; if the last
+   attempt still drifts, the run prints it and refuses to ``--write``, naming the
+   notebook and its figures.
+4. The repeats are interleaved round robin (empty notebook, ch1 ... ch9, empty
+   notebook, ch1 ... ch9, ...), so a slow spell does not hit one chapter's repeats,
+   and a notebook's figure is the median over its ``--repeat`` scaled executions.
+
+Beside the headline figure each execution also records a numpy cross-check
+(``rlbook.timing.numpy_calibration_ms``); with ``--repeat`` >= 2 the run prints how
+steady the ratio notebook-time / calibration is for either workload (the spread of
+``log(t / c)`` across a notebook's executions, pooled over notebooks: the workload
+that tracks the notebooks better has the smaller spread). ``--executions FILE``
+saves every execution, rejected attempts included, for that comparison across runs.
+
+Goals on the reference machine: each chapter under 20 s, the course under 2 minutes.
 
 ``--write`` saves the run as ``data/notebook_times.csv`` (:data:`TIMES`): one row per
-notebook with its seconds, both calibrations and the seconds at the reference. It
-refuses a run whose two calibrations differ by more than 20% (the machine's load
-changed while it ran: its times would not be comparable).
+notebook (:data:`COLUMNS`) with its median seconds as measured, its median seconds at
+the reference, the range of the calibration figures around its executions (and of
+the numpy cross-check), the number of executions kept and of re-runs.
 ``--apply`` rewrites, from that file alone, the README's "runs in" column, the
 sentence under the table and every chapter's "**Runs in** about N seconds ..."
 sentence; ``tests/test_run_times.py`` checks that they agree with it.
@@ -21,24 +43,50 @@ sentence; ``tests/test_run_times.py`` checks that they agree with it.
 Run: ``python benchmarks/time_notebooks.py [--repeat 3] [--write] [--apply]``.
 """
 
+from __future__ import annotations
+
 import argparse
+import math
 import re
 import statistics
 import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import nbformat
 import pandas as pd
 
-from rlbook.timing import REFERENCE_MS, calibration_ms
+from rlbook.timing import REFERENCE_MS, calibration_ms, numpy_calibration_ms
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = ROOT / "notebooks"
 TIMES = ROOT / "data" / "notebook_times.csv"
 README = ROOT / "README.md"
-#: a run whose calibration moved by more than this fraction is not written
-MAX_DRIFT = 0.20
+#: an execution whose two neighbouring calibrations differ by more than this
+#: fraction (of the faster) is run again
+MAX_DRIFT = 0.10
+#: re-runs of one execution before the run gives up on it (and refuses ``--write``)
+RETRIES = 3
+#: the kernel start-up baseline: executed in every round, never written
+BASELINE = "(empty notebook)"
+#: goals at the reference machine, in seconds
+CHAPTER_GOAL_S = 20.0
+COURSE_GOAL_S = 120.0
 COLUMNS = (
+    "notebook",
+    "seconds",
+    "reference_s",
+    "calibration_min_ms",
+    "calibration_max_ms",
+    "numpy_min_ms",
+    "numpy_max_ms",
+    "runs",
+    "reruns",
+)
+#: the file written before the interleaved protocol (one calibration at the start
+#: and one at the end); :func:`load_times` still reads it
+LEGACY_COLUMNS = (
     "notebook",
     "seconds",
     "calibration_start_ms",
@@ -56,21 +104,227 @@ HEADER = re.compile(
 )
 
 
-def run(nb, cwd):
-    from nbclient import NotebookClient
+# ------------------------------------------------------------------ the protocol
+@dataclass(frozen=True)
+class Execution:
+    """One execution of one notebook with the calibrations right around it.
 
-    start = time.perf_counter()
-    NotebookClient(
-        nb, timeout=600, resources={"metadata": {"path": str(cwd)}}
-    ).execute()
-    return time.perf_counter() - start
+    ``before_ms`` / ``after_ms`` are the headline figure (``sum(range(1000000))``)
+    and ``numpy_before_ms`` / ``numpy_after_ms`` the numpy cross-check, measured
+    right before and right after; ``attempt`` counts from 1 within its round.
+    """
+
+    notebook: str
+    round: int
+    attempt: int
+    seconds: float
+    before_ms: float
+    after_ms: float
+    numpy_before_ms: float
+    numpy_after_ms: float
+
+    @property
+    def drift(self) -> float:
+        """How far the headline figure moved during the execution."""
+        return drift(self.before_ms, self.after_ms)
+
+    @property
+    def reference_s(self) -> float:
+        """The execution's seconds scaled to the reference machine."""
+        return scaled(self.seconds, self.before_ms, self.after_ms)
+
+
+def drift(before_ms: float, after_ms: float) -> float:
+    """``|before - after| / min(before, after)``: the relative move of a figure."""
+    if not (before_ms > 0 and after_ms > 0):
+        raise ValueError(
+            f"calibrations must be positive, got before_ms={before_ms!r}, "
+            f"after_ms={after_ms!r}"
+        )
+    return abs(before_ms - after_ms) / min(before_ms, after_ms)
+
+
+def scaled(
+    seconds: float,
+    before_ms: float,
+    after_ms: float,
+    reference_ms: float = REFERENCE_MS,
+) -> float:
+    """``seconds * reference_ms / min(before_ms, after_ms)``: an execution's time at
+    the reference machine, by the faster of its two neighbouring calibrations (the
+    larger, worst-case figure)."""
+    if not seconds >= 0:
+        raise ValueError(f"seconds must be >= 0, got {seconds!r}")
+    drift(before_ms, after_ms)  # validates both figures
+    return seconds * reference_ms / min(before_ms, after_ms)
+
+
+def round_robin(names: Sequence[str], repeat: int) -> list[tuple[str, int]]:
+    """``(name, round)`` in execution order: every name once per round, ``repeat``
+    rounds (``a, b, c, a, b, c, ...``)."""
+    if not isinstance(repeat, int) or repeat < 1:
+        raise ValueError(f"repeat must be a positive int, got {repeat!r}")
+    if not names:
+        raise ValueError("names must not be empty")
+    return [(name, k) for k in range(repeat) for name in names]
+
+
+def interleaved(
+    names: Sequence[str],
+    execute: Callable[[str], float],
+    calibrate: Callable[[], tuple[float, float]],
+    repeat: int = 3,
+    max_drift: float = MAX_DRIFT,
+    retries: int = RETRIES,
+    report: Callable[[Execution], None] | None = None,
+) -> list[Execution]:
+    """Execute ``names`` round robin with a calibration around every execution.
+
+    ``execute(name)`` returns the seconds of one execution; ``calibrate()`` returns
+    ``(headline_ms, numpy_ms)``. An execution whose headline figures drift by more
+    than ``max_drift`` is run again, at most ``retries`` times. Returns every
+    execution, rejected attempts included (see :func:`kept`).
+    """
+    if not max_drift > 0:
+        raise ValueError(f"max_drift must be > 0, got {max_drift!r}")
+    if not isinstance(retries, int) or retries < 0:
+        raise ValueError(f"retries must be an int >= 0, got {retries!r}")
+    order = round_robin(names, repeat)
+    executions = []
+    before = calibrate()
+    for name, k in order:
+        for attempt in range(1, retries + 2):
+            seconds = execute(name)
+            after = calibrate()
+            ex = Execution(
+                name, k, attempt, seconds, before[0], after[0], before[1], after[1]
+            )
+            executions.append(ex)
+            before = after
+            if report is not None:
+                report(ex)
+            if ex.drift <= max_drift:
+                break
+    return executions
+
+
+def kept(executions: Sequence[Execution]) -> list[Execution]:
+    """The last attempt of every ``(notebook, round)``: the executions a run's
+    figures come from."""
+    last: dict[tuple[str, int], Execution] = {}
+    for ex in executions:
+        key = (ex.notebook, ex.round)
+        if key not in last or ex.attempt > last[key].attempt:
+            last[key] = ex
+    return list(last.values())
+
+
+def refusals(executions: Sequence[Execution], max_drift: float = MAX_DRIFT) -> list:
+    """One line per kept execution that still drifts by more than ``max_drift``
+    (empty: the run may be written)."""
+    return [
+        f"{ex.notebook} (round {ex.round + 1}, attempt {ex.attempt}): calibration "
+        f"{ex.before_ms:.1f} ms before, {ex.after_ms:.1f} ms after "
+        f"({ex.drift:.0%} > {max_drift:.0%}), {ex.seconds:.1f} s"
+        for ex in kept(executions)
+        if ex.drift > max_drift
+    ]
+
+
+def summarize(executions: Sequence[Execution], baseline: bool = False) -> pd.DataFrame:
+    """One row per notebook (:data:`COLUMNS`; the :data:`BASELINE` row only if
+    ``baseline``, it is never written) from the kept
+    executions: medians of the measured and of the scaled seconds, ranges of the
+    calibrations around them, executions kept and re-runs."""
+    rows = []
+    names = dict.fromkeys(
+        ex.notebook for ex in executions if baseline or ex.notebook != BASELINE
+    )
+    for name in names:
+        mine = [ex for ex in kept(executions) if ex.notebook == name]
+        headline = [ms for ex in mine for ms in (ex.before_ms, ex.after_ms)]
+        numpy = [ms for ex in mine for ms in (ex.numpy_before_ms, ex.numpy_after_ms)]
+        attempts = sum(ex.notebook == name for ex in executions)
+        rows.append(
+            (
+                name,
+                round(statistics.median(ex.seconds for ex in mine), 1),
+                round(statistics.median(ex.reference_s for ex in mine), 1),
+                round(min(headline), 1),
+                round(max(headline), 1),
+                round(min(numpy), 2),
+                round(max(numpy), 2),
+                len(mine),
+                attempts - len(mine),
+            )
+        )
+    return pd.DataFrame(rows, columns=list(COLUMNS))
+
+
+def tracking(executions: Sequence[Execution]) -> dict[str, float]:
+    """How steadily notebook time follows each calibration workload.
+
+    For every kept execution ``log(t / c)`` with ``c`` one of: nothing (raw time),
+    the headline figure or the numpy figure (the faster or the mean of the two
+    around the execution); minus its notebook's mean; pooled standard deviation
+    over notebooks with >= 2 executions. Smaller is steadier (``nan`` when no
+    notebook ran twice).
+    """
+    divisors = {
+        "raw seconds": lambda ex: 1.0,
+        "sum(range) faster": lambda ex: min(ex.before_ms, ex.after_ms),
+        "sum(range) mean": lambda ex: (ex.before_ms + ex.after_ms) / 2,
+        "numpy faster": lambda ex: min(ex.numpy_before_ms, ex.numpy_after_ms),
+        "numpy mean": lambda ex: (ex.numpy_before_ms + ex.numpy_after_ms) / 2,
+    }
+    groups: dict[str, list[Execution]] = {}
+    for ex in kept(executions):
+        groups.setdefault(ex.notebook, []).append(ex)
+    groups = {k: v for k, v in groups.items() if len(v) >= 2}
+    dof = sum(len(v) - 1 for v in groups.values())
+    spread = {}
+    for label, divisor in divisors.items():
+        squares = 0.0
+        for group in groups.values():
+            logs = [math.log(ex.seconds / divisor(ex)) for ex in group]
+            mean = sum(logs) / len(logs)
+            squares += sum((v - mean) ** 2 for v in logs)
+        spread[label] = math.sqrt(squares / dof) if dof else math.nan
+    return spread
+
+
+# ------------------------------------------------------------ files and headers
+def load_times(path: Path | None = None) -> pd.DataFrame:
+    """:data:`TIMES` with :data:`COLUMNS`; a file of the earlier protocol
+    (:data:`LEGACY_COLUMNS`) is read with its two figures as the range."""
+    times = pd.read_csv(TIMES if path is None else path)
+    if tuple(times.columns) == LEGACY_COLUMNS:
+        figures = times[["calibration_start_ms", "calibration_end_ms"]]
+        times = times.assign(
+            calibration_min_ms=figures.min(axis=1),
+            calibration_max_ms=figures.max(axis=1),
+            numpy_min_ms=math.nan,
+            numpy_max_ms=math.nan,
+            runs=math.nan,
+            reruns=math.nan,
+        )[list(COLUMNS)]
+    if tuple(times.columns) != COLUMNS:
+        raise ValueError(
+            f"{TIMES.name if path is None else path}: columns {tuple(times.columns)}, "
+            f"expected {COLUMNS}"
+        )
+    return times
+
+
+def figure_range(lo_ms: float, hi_ms: float) -> str:
+    """``'17'`` or ``'17-19'``: a range of calibration figures in whole ms."""
+    lo, hi = round(lo_ms), round(hi_ms)
+    return f"{lo}" if lo == hi else f"{lo}-{hi}"
 
 
 def header_sentence(row) -> str:
     """The "**Runs in** ..." sentence of one notebook, from its row of TIMES."""
-    lo = round(min(row.calibration_start_ms, row.calibration_end_ms))
-    hi = round(max(row.calibration_start_ms, row.calibration_end_ms))
-    fig = f"{lo}" if lo == hi else f"{lo}-{hi}"
+    fig = figure_range(row.calibration_min_ms, row.calibration_max_ms)
     return (
         f"**Runs in** about {round(row.reference_s)} seconds under nbval on the "
         "reference machine (2 cores, where\n"
@@ -82,10 +336,8 @@ def header_sentence(row) -> str:
 
 def readme_sentence(times: pd.DataFrame) -> str:
     """The sentence under the README's chapter table."""
-    lo = round(times[["calibration_start_ms", "calibration_end_ms"]].min(axis=None))
-    hi = round(times[["calibration_start_ms", "calibration_end_ms"]].max(axis=None))
+    fig = figure_range(times.calibration_min_ms.min(), times.calibration_max_ms.max())
     total = times.reference_s.sum()
-    fig = f"{lo}" if lo == hi else f"{lo}-{hi}"
     return (
         "Run times are under nbval on the reference machine: 2 cores, where\n"
         '`python -m timeit "sum(range(1000000))"` takes about 25 ms (a free hosted '
@@ -127,47 +379,104 @@ def apply(times: pd.DataFrame) -> None:
             nbformat.write(nb, path)
 
 
-def measure(repeat: int) -> pd.DataFrame:
-    empty = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("1")])
-    base = statistics.median(run(empty, NOTEBOOKS) for _ in range(repeat))
-    start_ms = calibration_ms()
-    print(f"calibration at the start: {start_ms:.1f} ms (reference machine ~25 ms)")
-    rows = []
-    for path in sorted(NOTEBOOKS.glob("[0-9][0-9]_*.ipynb")):
-        times = [
-            run(nbformat.read(path, as_version=4), NOTEBOOKS) for _ in range(repeat)
-        ]
-        rows.append((path.name, statistics.median(times)))
-        print(f"  {path.name}: {rows[-1][1]:.1f} s", flush=True)
-    end_ms = calibration_ms()
-    print(f"calibration at the end: {end_ms:.1f} ms")
-    # the machine's speed may drift during the run: scale by the faster of the two
-    # figures, which gives the larger (worst-case) time at the reference
-    scale = REFERENCE_MS / min(start_ms, end_ms)
-    print(f"'at ref.' = seconds x {REFERENCE_MS:.0f} / {min(start_ms, end_ms):.1f}")
-    print(f"{'notebook':40s} {'seconds':>8s} {'x empty':>8s} {'at ref.':>8s}")
-    print(f"{'(empty notebook: kernel start-up)':40s} {base:8.1f} {1:8.1f}")
-    for name, t in rows:
-        flag = "" if t * scale <= 20 else "  OVER 20 s at the reference"
-        print(f"{name:40s} {t:8.1f} {t / base:8.1f} {t * scale:8.1f}{flag}")
-    total = sum(t for _, t in rows)
+# ------------------------------------------------------------------- the run
+def run(nb, cwd) -> float:
+    """Seconds to execute ``nb`` in a fresh kernel from ``cwd``."""
+    from nbclient import NotebookClient
+
+    start = time.perf_counter()
+    NotebookClient(
+        nb, timeout=600, resources={"metadata": {"path": str(cwd)}}
+    ).execute()
+    return time.perf_counter() - start
+
+
+def execute(name: str) -> float:
+    """Seconds to execute the chapter ``name`` (or the empty baseline)."""
+    if name == BASELINE:
+        nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("1")])
+    else:
+        nb = nbformat.read(NOTEBOOKS / name, as_version=4)
+    return run(nb, NOTEBOOKS)
+
+
+def calibrate() -> tuple[float, float]:
+    """``(headline_ms, numpy_ms)`` measured now."""
+    return calibration_ms(), numpy_calibration_ms()
+
+
+def print_execution(ex: Execution) -> None:
     print(
-        f"{'course total':40s} {total:8.1f} {total / base:8.1f} {total * scale:8.1f}"
-        + ("" if total * scale <= 120 else "  OVER 2 min at the reference")
+        f"  {ex.notebook:38s} round {ex.round + 1} try {ex.attempt}: "
+        f"{ex.seconds:6.1f} s  calibration {ex.before_ms:5.1f} -> {ex.after_ms:5.1f} ms"
+        f" ({ex.drift:4.0%})  numpy {ex.numpy_before_ms:5.2f} -> "
+        f"{ex.numpy_after_ms:5.2f} ms  at ref. {ex.reference_s:6.1f} s",
+        flush=True,
     )
-    return pd.DataFrame(
-        [
-            (name, round(t, 1), round(start_ms, 1), round(end_ms, 1))
-            + (round(t * scale, 1),)
-            for name, t in rows
-        ],
-        columns=COLUMNS,
+
+
+def print_table(executions: Sequence[Execution], max_drift: float) -> None:
+    every = summarize(executions, baseline=True).set_index("notebook", drop=False)
+    base_ref = every.reference_s.get(BASELINE, math.nan)
+    print(
+        "'at ref.' = median over executions of seconds x "
+        f"{REFERENCE_MS:.0f} / (faster calibration around that execution)"
     )
+    head = ("seconds", "x empty", "at ref.", "cal. ms", "numpy ms", "runs", "reruns")
+    print(f"{'notebook':38s}" + "".join(f" {h:>9s}" for h in head))
+    for row in every.itertuples():
+        flag = (
+            "" if row.reference_s <= CHAPTER_GOAL_S else "  OVER 20 s at the reference"
+        )
+        fig = figure_range(row.calibration_min_ms, row.calibration_max_ms)
+        npf = f"{row.numpy_min_ms:.1f}-{row.numpy_max_ms:.1f}"
+        print(
+            f"{row.notebook:38s} {row.seconds:9.1f} {row.reference_s / base_ref:9.1f} "
+            f"{row.reference_s:9.1f} {fig:>9s} {npf:>9s} {row.runs:9d} "
+            f"{row.reruns:9d}{flag}"
+        )
+    times = every[every.notebook != BASELINE]
+    total = times.reference_s.sum()
+    print(
+        f"{'course total':38s} {times.seconds.sum():9.1f} {total / base_ref:9.1f} "
+        f"{total:9.1f}"
+        + ("" if total <= COURSE_GOAL_S else "  OVER 2 min at the reference")
+    )
+    spread = tracking(executions)
+    if not any(math.isnan(v) for v in spread.values()):
+        print("spread of log(seconds / calibration) across a notebook's executions:")
+        for label, value in spread.items():
+            print(f"  {label:20s} {value:.3f}")
+    for line in refusals(executions, max_drift):
+        print(f"DRIFTED after every retry: {line}")
+
+
+def save_executions(executions: Sequence[Execution], path: Path) -> None:
+    """Every execution (rejected attempts included) as a CSV, for :func:`tracking`
+    across runs (see :func:`read_executions`)."""
+    pd.DataFrame([asdict(ex) for ex in executions]).to_csv(
+        path, index=False, lineterminator="\n"
+    )
+
+
+def read_executions(paths: Sequence[Path]) -> list[Execution]:
+    """The executions saved by :func:`save_executions` in ``paths``; each file's
+    rounds are renumbered after the previous file's so they stay distinct."""
+    executions: list[Execution] = []
+    for path in paths:
+        offset = 1 + max((ex.round for ex in executions), default=-1)
+        for rec in pd.read_csv(path).to_dict("records"):
+            rec["round"] = int(rec["round"]) + offset
+            rec["attempt"] = int(rec["attempt"])
+            executions.append(Execution(**rec))
+    return executions
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=1)
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--max-drift", type=float, default=MAX_DRIFT)
+    parser.add_argument("--retries", type=int, default=RETRIES)
     parser.add_argument("--write", action="store_true", help=f"save the run as {TIMES}")
     parser.add_argument(
         "--apply",
@@ -177,21 +486,48 @@ def main():
     parser.add_argument(
         "--no-run", action="store_true", help="only --apply the saved run"
     )
+    parser.add_argument(
+        "--executions", type=Path, help="save every execution of the run here (CSV)"
+    )
+    parser.add_argument(
+        "--tracking",
+        type=Path,
+        nargs="+",
+        help="with --no-run: print the tracking spreads of saved --executions files",
+    )
     args = parser.parse_args()
+    if args.tracking:
+        for label, value in tracking(read_executions(args.tracking)).items():
+            print(f"  {label:20s} {value:.3f}")
     if not args.no_run:
-        times = measure(args.repeat)
-        first = times.iloc[0]
-        a, b = first.calibration_start_ms, first.calibration_end_ms
-        if args.write and abs(a - b) > MAX_DRIFT * min(a, b):
+        names = [BASELINE] + sorted(
+            p.name for p in NOTEBOOKS.glob("[0-9][0-9]_*.ipynb")
+        )
+        executions = interleaved(
+            names,
+            execute,
+            calibrate,
+            args.repeat,
+            args.max_drift,
+            args.retries,
+            report=print_execution,
+        )
+        if args.executions:
+            save_executions(executions, args.executions)
+        print_table(executions, args.max_drift)
+        refused = refusals(executions, args.max_drift)
+        if args.write and refused:
             raise SystemExit(
-                f"not written: the calibration moved from {a:.1f} to {b:.1f} ms "
-                f"(more than {MAX_DRIFT:.0%}); rerun on a steadier machine"
+                "not written: the calibration drifted by more than "
+                f"{args.max_drift:.0%} around {len(refused)} execution(s) even "
+                f"after {args.retries} re-runs; rerun on a steadier machine:\n  "
+                + "\n  ".join(refused)
             )
         if args.write:
             TIMES.parent.mkdir(exist_ok=True)
-            times.to_csv(TIMES, index=False, lineterminator="\n")
+            summarize(executions).to_csv(TIMES, index=False, lineterminator="\n")
     if args.apply:
-        apply(pd.read_csv(TIMES))
+        apply(load_times())
 
 
 if __name__ == "__main__":

@@ -6,13 +6,25 @@ The course's reference machine (2 cores, like a free hosted notebook) takes abou
 25 ms for ``python -m timeit "sum(range(1000000))"``; :func:`calibration_ms` measures
 the same figure in-process, so a time ``t`` measured where the figure is ``c`` scales
 to about ``t * 25 / c`` on the reference machine.
+
+:func:`numpy_calibration_ms` is a second, numpy-bound workload (the shapes of the
+course's DQN network) that benchmarks may print beside the headline figure as a
+cross-check; it has no reference value of its own and does not replace
+:func:`calibration_ms` in any scaling.
 """
 
 from __future__ import annotations
 
 import timeit
 
-__all__ = ["REFERENCE_MS", "calibration_ms", "calibration_line"]
+import numpy as np
+
+__all__ = [
+    "REFERENCE_MS",
+    "calibration_ms",
+    "calibration_line",
+    "numpy_calibration_ms",
+]
 
 #: ``sum(range(1000000))`` on the reference machine, idle, in milliseconds
 REFERENCE_MS = 25.0
@@ -22,6 +34,48 @@ def calibration_ms(repeat: int = 5) -> float:
     """Best of ``repeat`` timings of ``sum(range(1000000))``, in milliseconds (what
     ``python -m timeit "sum(range(1000000))"`` prints as its best loop)."""
     return min(timeit.repeat("sum(range(1000000))", number=5, repeat=repeat)) / 5 * 1e3
+
+
+def numpy_calibration_ms(repeat: int = 5) -> float:
+    """Best of ``repeat`` timings of a small numpy loop, in milliseconds.
+
+    The loop runs 200 steps of :math:`x \\leftarrow 0.01\\,\\max(xW, 0) + a` with
+    float32 ``x``, ``W`` and ``a`` of shape ``(64, 64)``: a matmul, a ReLU and an
+    elementwise update, the work of one hidden layer of the course's DQN on a
+    batch of 64. It is a cross-check beside :func:`calibration_ms` (pure Python),
+    not a replacement: notebooks are numpy work plus interpreter work.
+
+    Parameters
+    ----------
+    repeat : int
+        Timings to take the best of (each is the mean of 5 loops).
+
+    Returns
+    -------
+    float
+        Milliseconds per loop of 200 steps.
+
+    Examples
+    --------
+    >>> 0.0 < numpy_calibration_ms(repeat=1) < 60_000.0
+    True
+    """
+    if not isinstance(repeat, int) or repeat < 1:
+        raise ValueError(f"repeat must be a positive int, got {repeat!r}")
+    rng = np.random.default_rng(0)
+    a = rng.standard_normal((64, 64)).astype(np.float32)
+    w = (rng.standard_normal((64, 64)) / 8).astype(np.float32)
+    step = np.float32(0.01)
+
+    def loop() -> float:
+        x = a
+        for _ in range(200):
+            y = x @ w
+            np.maximum(y, 0.0, out=y)
+            x = y * step + a
+        return float(x[0, 0])
+
+    return min(timeit.repeat(loop, number=5, repeat=repeat)) / 5 * 1e3
 
 
 def calibration_line() -> str:

@@ -51,13 +51,18 @@ import re
 import statistics
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import nbformat
 import pandas as pd
 
-from rlbook.timing import REFERENCE_MS, calibration_ms, numpy_calibration_ms
+from rlbook.timing import (
+    REFERENCE_MS,
+    calibration_samples_ms,
+    numpy_calibration_samples_ms,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = ROOT / "notebooks"
@@ -105,23 +110,44 @@ HEADER = re.compile(
 
 
 # ------------------------------------------------------------------ the protocol
+class Calibration(NamedTuple):
+    """The figures measured at one moment: the headline figure ``ms`` (best of its
+    timings, as ``python -m timeit`` prints it) and the numpy cross-check
+    ``numpy_ms``, with the mean of each one's timings (``nan`` if not known)."""
+
+    ms: float
+    numpy_ms: float
+    mean_ms: float = math.nan
+    numpy_mean_ms: float = math.nan
+
+
 @dataclass(frozen=True)
 class Execution:
-    """One execution of one notebook with the calibrations right around it.
-
-    ``before_ms`` / ``after_ms`` are the headline figure (``sum(range(1000000))``)
-    and ``numpy_before_ms`` / ``numpy_after_ms`` the numpy cross-check, measured
-    right before and right after; ``attempt`` counts from 1 within its round.
-    """
+    """One execution of one notebook with the calibrations right before and right
+    after it; ``attempt`` counts from 1 within its round."""
 
     notebook: str
     round: int
     attempt: int
     seconds: float
-    before_ms: float
-    after_ms: float
-    numpy_before_ms: float
-    numpy_after_ms: float
+    before: Calibration
+    after: Calibration
+
+    @property
+    def before_ms(self) -> float:
+        return self.before.ms
+
+    @property
+    def after_ms(self) -> float:
+        return self.after.ms
+
+    @property
+    def numpy_before_ms(self) -> float:
+        return self.before.numpy_ms
+
+    @property
+    def numpy_after_ms(self) -> float:
+        return self.after.numpy_ms
 
     @property
     def drift(self) -> float:
@@ -132,6 +158,30 @@ class Execution:
     def reference_s(self) -> float:
         """The execution's seconds scaled to the reference machine."""
         return scaled(self.seconds, self.before_ms, self.after_ms)
+
+    def record(self) -> dict:
+        """The execution as one flat row (:func:`save_executions`)."""
+        row = {k: getattr(self, k) for k in ("notebook", "round", "attempt", "seconds")}
+        for when in ("before", "after"):
+            for field, value in getattr(self, when)._asdict().items():
+                row[f"{when}_{field}"] = value
+        return row
+
+    @classmethod
+    def from_record(cls, row: dict) -> Execution:
+        """The inverse of :meth:`record`."""
+        when = {
+            w: Calibration(*(float(row[f"{w}_{f}"]) for f in Calibration._fields))
+            for w in ("before", "after")
+        }
+        return cls(
+            str(row["notebook"]),
+            int(row["round"]),
+            int(row["attempt"]),
+            float(row["seconds"]),
+            when["before"],
+            when["after"],
+        )
 
 
 def drift(before_ms: float, after_ms: float) -> float:
@@ -181,8 +231,9 @@ def interleaved(
     """Execute ``names`` round robin with a calibration around every execution.
 
     ``execute(name)`` returns the seconds of one execution; ``calibrate()`` returns
-    ``(headline_ms, numpy_ms)``. An execution whose headline figures drift by more
-    than ``max_drift`` is run again, at most ``retries`` times. Returns every
+    the fields of a :class:`Calibration` (``(headline_ms, numpy_ms)`` at least).
+    An execution whose headline figures drift by more than ``max_drift`` is run
+    again, at most ``retries`` times. Returns every
     execution, rejected attempts included (see :func:`kept`).
     """
     if not max_drift > 0:
@@ -191,14 +242,12 @@ def interleaved(
         raise ValueError(f"retries must be an int >= 0, got {retries!r}")
     order = round_robin(names, repeat)
     executions = []
-    before = calibrate()
+    before = Calibration(*calibrate())
     for name, k in order:
         for attempt in range(1, retries + 2):
             seconds = execute(name)
-            after = calibrate()
-            ex = Execution(
-                name, k, attempt, seconds, before[0], after[0], before[1], after[1]
-            )
+            after = Calibration(*calibrate())
+            ex = Execution(name, k, attempt, seconds, before, after)
             executions.append(ex)
             before = after
             if report is not None:
@@ -264,18 +313,28 @@ def summarize(executions: Sequence[Execution], baseline: bool = False) -> pd.Dat
 def tracking(executions: Sequence[Execution]) -> dict[str, float]:
     """How steadily notebook time follows each calibration workload.
 
-    For every kept execution ``log(t / c)`` with ``c`` one of: nothing (raw time),
-    the headline figure or the numpy figure (the faster or the mean of the two
-    around the execution); minus its notebook's mean; pooled standard deviation
-    over notebooks with >= 2 executions. Smaller is steadier (``nan`` when no
-    notebook ran twice).
+    For every kept execution ``log(t / c)`` with ``c`` one of: nothing (raw time);
+    the headline figure (best of its timings) or the numpy figure, the faster or
+    the mean of the two around the execution; the mean of either one's timings,
+    the mean of the two around it. Minus its notebook's mean; pooled standard
+    deviation over notebooks with >= 2 executions. Smaller is steadier (``nan``
+    when no notebook ran twice).
     """
+
+    def faster(field):
+        return lambda ex: min(getattr(ex.before, field), getattr(ex.after, field))
+
+    def mean(field):
+        return lambda ex: (getattr(ex.before, field) + getattr(ex.after, field)) / 2
+
     divisors = {
         "raw seconds": lambda ex: 1.0,
-        "sum(range) faster": lambda ex: min(ex.before_ms, ex.after_ms),
-        "sum(range) mean": lambda ex: (ex.before_ms + ex.after_ms) / 2,
-        "numpy faster": lambda ex: min(ex.numpy_before_ms, ex.numpy_after_ms),
-        "numpy mean": lambda ex: (ex.numpy_before_ms + ex.numpy_after_ms) / 2,
+        "sum(range) best, faster": faster("ms"),
+        "sum(range) best, mean": mean("ms"),
+        "sum(range) mean, mean": mean("mean_ms"),
+        "numpy best, faster": faster("numpy_ms"),
+        "numpy best, mean": mean("numpy_ms"),
+        "numpy mean, mean": mean("numpy_mean_ms"),
     }
     groups: dict[str, list[Execution]] = {}
     for ex in kept(executions):
@@ -400,9 +459,13 @@ def execute(name: str) -> float:
     return run(nb, NOTEBOOKS)
 
 
-def calibrate() -> tuple[float, float]:
-    """``(headline_ms, numpy_ms)`` measured now."""
-    return calibration_ms(), numpy_calibration_ms()
+def calibrate() -> Calibration:
+    """The headline figure and the numpy cross-check, measured now."""
+    headline = calibration_samples_ms()
+    numpy = numpy_calibration_samples_ms()
+    return Calibration(
+        min(headline), min(numpy), statistics.mean(headline), statistics.mean(numpy)
+    )
 
 
 def print_execution(ex: Execution) -> None:
@@ -446,7 +509,7 @@ def print_table(executions: Sequence[Execution], max_drift: float) -> None:
     if not any(math.isnan(v) for v in spread.values()):
         print("spread of log(seconds / calibration) across a notebook's executions:")
         for label, value in spread.items():
-            print(f"  {label:20s} {value:.3f}")
+            print(f"  {label:24s} {value:.3f}")
     for line in refusals(executions, max_drift):
         print(f"DRIFTED after every retry: {line}")
 
@@ -454,7 +517,7 @@ def print_table(executions: Sequence[Execution], max_drift: float) -> None:
 def save_executions(executions: Sequence[Execution], path: Path) -> None:
     """Every execution (rejected attempts included) as a CSV, for :func:`tracking`
     across runs (see :func:`read_executions`)."""
-    pd.DataFrame([asdict(ex) for ex in executions]).to_csv(
+    pd.DataFrame([ex.record() for ex in executions]).to_csv(
         path, index=False, lineterminator="\n"
     )
 
@@ -467,8 +530,7 @@ def read_executions(paths: Sequence[Path]) -> list[Execution]:
         offset = 1 + max((ex.round for ex in executions), default=-1)
         for rec in pd.read_csv(path).to_dict("records"):
             rec["round"] = int(rec["round"]) + offset
-            rec["attempt"] = int(rec["attempt"])
-            executions.append(Execution(**rec))
+            executions.append(Execution.from_record(rec))
     return executions
 
 
@@ -498,7 +560,7 @@ def main():
     args = parser.parse_args()
     if args.tracking:
         for label, value in tracking(read_executions(args.tracking)).items():
-            print(f"  {label:20s} {value:.3f}")
+            print(f"  {label:24s} {value:.3f}")
     if not args.no_run:
         names = [BASELINE] + sorted(
             p.name for p in NOTEBOOKS.glob("[0-9][0-9]_*.ipynb")

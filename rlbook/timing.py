@@ -22,8 +22,10 @@ import numpy as np
 __all__ = [
     "REFERENCE_MS",
     "calibration_ms",
+    "calibration_samples_ms",
     "calibration_line",
     "numpy_calibration_ms",
+    "numpy_calibration_samples_ms",
 ]
 
 #: ``sum(range(1000000))`` on the reference machine, idle, in milliseconds
@@ -33,11 +35,26 @@ REFERENCE_MS = 25.0
 def calibration_ms(repeat: int = 5) -> float:
     """Best of ``repeat`` timings of ``sum(range(1000000))``, in milliseconds (what
     ``python -m timeit "sum(range(1000000))"`` prints as its best loop)."""
-    return min(timeit.repeat("sum(range(1000000))", number=5, repeat=repeat)) / 5 * 1e3
+    return min(calibration_samples_ms(repeat))
+
+
+def calibration_samples_ms(repeat: int = 5) -> list[float]:
+    """The ``repeat`` timings behind :func:`calibration_ms` (each the mean of 5
+    loops of ``sum(range(1000000))``), in milliseconds, in the order taken."""
+    if not isinstance(repeat, int) or repeat < 1:
+        raise ValueError(f"repeat must be a positive int, got {repeat!r}")
+    times = timeit.repeat("sum(range(1000000))", number=5, repeat=repeat)
+    return [t / 5 * 1e3 for t in times]
 
 
 def numpy_calibration_ms(repeat: int = 5) -> float:
-    """Best of ``repeat`` timings of a small numpy loop, in milliseconds.
+    """Best of ``repeat`` timings of a small numpy loop, in milliseconds
+    (:func:`numpy_calibration_samples_ms`)."""
+    return min(numpy_calibration_samples_ms(repeat))
+
+
+def numpy_calibration_samples_ms(repeat: int = 5) -> list[float]:
+    """``repeat`` timings of a small numpy loop, in milliseconds.
 
     The loop runs 200 steps of :math:`x \\leftarrow 0.01\\,\\max(xW, 0) + a` with
     float32 ``x``, ``W`` and ``a`` of shape ``(64, 64)``: a matmul, a ReLU and an
@@ -48,17 +65,18 @@ def numpy_calibration_ms(repeat: int = 5) -> float:
     Parameters
     ----------
     repeat : int
-        Timings to take the best of (each is the mean of 5 loops).
+        Timings to take (each is the mean of 5 loops).
 
     Returns
     -------
-    float
-        Milliseconds per loop of 200 steps.
+    list of float, length ``repeat``
+        Milliseconds per loop of 200 steps, in the order taken.
 
     Examples
     --------
-    >>> 0.0 < numpy_calibration_ms(repeat=1) < 60_000.0
-    True
+    >>> samples = numpy_calibration_samples_ms(repeat=2)
+    >>> len(samples), min(samples) > 0.0
+    (2, True)
     """
     if not isinstance(repeat, int) or repeat < 1:
         raise ValueError(f"repeat must be a positive int, got {repeat!r}")
@@ -75,7 +93,7 @@ def numpy_calibration_ms(repeat: int = 5) -> float:
             x = y * step + a
         return float(x[0, 0])
 
-    return min(timeit.repeat(loop, number=5, repeat=repeat)) / 5 * 1e3
+    return [t / 5 * 1e3 for t in timeit.repeat(loop, number=5, repeat=repeat)]
 
 
 def calibration_line() -> str:

@@ -31,7 +31,8 @@ needs_times = pytest.mark.skipif(
 class FakeMachine:
     """``execute`` and ``calibrate`` for :func:`tn.interleaved`: seconds per
     notebook from ``seconds`` and headline figures popped from ``figures`` (the
-    numpy figure is the headline one / 5), with a log of every call in order."""
+    numpy figure is the headline one / 5, the means of the timings 10% above the
+    best), with a log of every call in order."""
 
     def __init__(self, seconds, figures):
         self.seconds = seconds
@@ -46,7 +47,7 @@ class FakeMachine:
     def calibrate(self):
         self.log.append("cal")
         ms = self.figures.pop(0)
-        return ms, ms / 5
+        return ms, ms / 5, ms * 1.1, ms / 5 * 1.1
 
 
 # ------------------------------------------------------------------ the protocol
@@ -202,7 +203,8 @@ def test_tracking_prefers_the_workload_that_moves_with_the_notebooks():
     # the machine slows down 1.5x for round 2: the notebook and the numpy figure
     # slow down with it, the headline figure slows 2x
     def ex(k, seconds, headline, numpy):
-        return tn.Execution("a", k, 1, seconds, headline, headline, numpy, numpy)
+        cal = tn.Calibration(headline, numpy, headline, numpy)
+        return tn.Execution("a", k, 1, seconds, cal, cal)
 
     executions = [
         ex(0, 10.0, 20.0, 4.0),
@@ -210,9 +212,10 @@ def test_tracking_prefers_the_workload_that_moves_with_the_notebooks():
         ex(2, 10.0, 20.0, 4.0),
     ]
     spread = tn.tracking(executions)
-    assert spread["numpy faster"] == pytest.approx(0.0, abs=1e-12)
+    assert spread["numpy best, faster"] == pytest.approx(0.0, abs=1e-12)
+    assert spread["numpy mean, mean"] == pytest.approx(0.0, abs=1e-12)
     assert spread["raw seconds"] > 0.1
-    assert spread["sum(range) faster"] > 0.1
+    assert spread["sum(range) best, faster"] > 0.1
     assert math.isnan(tn.tracking(executions[:1])["raw seconds"])
 
 

@@ -310,6 +310,15 @@ def summarize(executions: Sequence[Execution], baseline: bool = False) -> pd.Dat
     return pd.DataFrame(rows, columns=list(COLUMNS))
 
 
+def disagreement(executions: Sequence[Execution]) -> dict[str, float]:
+    """``max / min - 1`` of each notebook's kept scaled executions: how far its
+    repeats disagree at the reference (0 for a notebook executed once)."""
+    scaled_s: dict[str, list[float]] = {}
+    for ex in kept(executions):
+        scaled_s.setdefault(ex.notebook, []).append(ex.reference_s)
+    return {name: max(v) / min(v) - 1 for name, v in scaled_s.items()}
+
+
 def tracking(executions: Sequence[Execution]) -> dict[str, float]:
     """How steadily notebook time follows each calibration workload.
 
@@ -483,9 +492,12 @@ def print_table(executions: Sequence[Execution], max_drift: float) -> None:
     base_ref = every.reference_s.get(BASELINE, math.nan)
     print(
         "'at ref.' = median over executions of seconds x "
-        f"{REFERENCE_MS:.0f} / (faster calibration around that execution)"
+        f"{REFERENCE_MS:.0f} / (faster calibration around that execution); "
+        "'apart' = how far its executions disagree at the reference (max/min - 1)"
     )
-    head = ("seconds", "x empty", "at ref.", "cal. ms", "numpy ms", "runs", "reruns")
+    apart = disagreement(executions)
+    head = ("seconds", "x empty", "at ref.", "apart", "cal. ms", "numpy ms", "runs")
+    head += ("reruns",)
     print(f"{'notebook':38s}" + "".join(f" {h:>9s}" for h in head))
     for row in every.itertuples():
         flag = (
@@ -495,7 +507,8 @@ def print_table(executions: Sequence[Execution], max_drift: float) -> None:
         npf = f"{row.numpy_min_ms:.1f}-{row.numpy_max_ms:.1f}"
         print(
             f"{row.notebook:38s} {row.seconds:9.1f} {row.reference_s / base_ref:9.1f} "
-            f"{row.reference_s:9.1f} {fig:>9s} {npf:>9s} {row.runs:9d} "
+            f"{row.reference_s:9.1f} {apart[row.notebook]:9.0%} {fig:>9s} {npf:>9s} "
+            f"{row.runs:9d} "
             f"{row.reruns:9d}{flag}"
         )
     times = every[every.notebook != BASELINE]

@@ -187,6 +187,7 @@ def test_a_notebooks_figure_is_the_median_of_its_scaled_executions():
     assert row.seconds == 12.0
     assert (row.calibration_min_ms, row.calibration_max_ms) == (20.0, 40.0)
     assert (row.runs, row.reruns) == (3, 0)
+    assert tn.disagreement(executions) == pytest.approx({"a": 0.2, "b": 0.0})
     assert tuple(tn.summarize(executions).columns) == tn.COLUMNS
 
 
@@ -197,6 +198,23 @@ def test_the_baseline_is_measured_but_not_summarized_unless_asked():
     )
     assert list(tn.summarize(executions).notebook) == ["a"]
     assert list(tn.summarize(executions, baseline=True).notebook) == [tn.BASELINE, "a"]
+
+
+def test_the_table_names_the_figures_and_what_drifted(capsys):
+    figures = [20.0, 20.0, 20.0, 20.0, 20.0, 20.0, 30.0]
+    seconds = {tn.BASELINE: 1.0, "01_a.ipynb": 8.0, "02_b.ipynb": [30.0, 40.0]}
+    machine = FakeMachine(seconds, figures)
+    executions = tn.interleaved(
+        list(seconds), machine.execute, machine.calibrate, 2, 0.1, retries=0
+    )
+    tn.print_table(executions, 0.1)
+    out = capsys.readouterr().out
+    # 8 s at 20 ms: 10 s at the reference, 8.3x the baseline's 1.2 s
+    assert re.search(r"^01_a\.ipynb +8\.0 +8\.3 +10\.0 +0% +20 ", out, re.M)
+    assert re.search(r"^02_b\.ipynb +35\.0 .* OVER 20 s at the reference$", out, re.M)
+    assert re.search(r"^course total +43\.0 +44\.8 +53\.8$", out, re.M)
+    assert "sum(range) best, faster" in out
+    assert "DRIFTED after every retry: 02_b.ipynb (round 2, attempt 1)" in out
 
 
 def test_tracking_prefers_the_workload_that_moves_with_the_notebooks():

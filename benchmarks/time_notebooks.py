@@ -11,10 +11,10 @@ whole run but around every execution (the protocol):
    next (nothing runs between them).
 2. Each execution is scaled to the reference machine (calibration 25 ms) by its own
    two neighbouring figures, using the faster of the two: ``t * 25 / min(before,
-   after)``. The faster figure gives the larger time at the reference, so a slow
-   spell in the calibration (which reacts more strongly to a loaded machine than the
-   notebooks do) cannot make a chapter look faster than it is; the drift limit
-   bounds how much larger than the mean-based figure it can be.
+   after)``. The faster figure gives the larger time at the reference, so the
+   choice can only make a chapter look slower, never faster, than the mean of the
+   two would (the goals are upper bounds); the drift limit bounds that difference
+   to half the limit (``mean / min = 1 + drift / 2``).
 3. An execution whose two figures differ by more than ``--max-drift`` (relative to
    the faster) is run again at once, at most ``--retries`` times; if the last
    attempt still drifts, the run prints it and refuses to ``--write``, naming the
@@ -28,7 +28,12 @@ Beside the headline figure each execution also records a numpy cross-check
 steady the ratio notebook-time / calibration is for either workload (the spread of
 ``log(t / c)`` across a notebook's executions, pooled over notebooks: the workload
 that tracks the notebooks better has the smaller spread). ``--executions FILE``
-saves every execution, rejected attempts included, for that comparison across runs.
+saves every execution, rejected attempts included, for that comparison across runs
+(``--no-run --tracking FILE ...``). A calibration samples the machine for under a
+second, a notebook's time integrates over up to a minute: on a loaded machine whose
+speed comes in bursts neither workload tracks the notebooks (the raw seconds are
+then steadier than any scaled figure), so the figures to write come from an idle
+machine; the "apart" column shows how far a notebook's scaled executions disagree.
 
 Goals on the reference machine: each chapter under 20 s, the course under 2 minutes.
 

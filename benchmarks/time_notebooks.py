@@ -53,6 +53,7 @@ from __future__ import annotations
 import argparse
 import math
 import re
+import resource
 import statistics
 import time
 from collections.abc import Callable, Sequence
@@ -137,6 +138,9 @@ class Execution:
     seconds: float
     before: Calibration
     after: Calibration
+    #: CPU seconds (user + system) of the notebook's kernel process, ``nan`` if
+    #: not measured: the work done, whatever share of the cores the kernel got
+    cpu_seconds: float = math.nan
 
     @property
     def before_ms(self) -> float:
@@ -166,7 +170,8 @@ class Execution:
 
     def record(self) -> dict:
         """The execution as one flat row (:func:`save_executions`)."""
-        row = {k: getattr(self, k) for k in ("notebook", "round", "attempt", "seconds")}
+        fields = ("notebook", "round", "attempt", "seconds", "cpu_seconds")
+        row = {k: getattr(self, k) for k in fields}
         for when in ("before", "after"):
             for field, value in getattr(self, when)._asdict().items():
                 row[f"{when}_{field}"] = value
@@ -186,6 +191,7 @@ class Execution:
             float(row["seconds"]),
             when["before"],
             when["after"],
+            float(row.get("cpu_seconds", math.nan)),
         )
 
 
@@ -227,7 +233,7 @@ def round_robin(names: Sequence[str], repeat: int) -> list[tuple[str, int]]:
 def interleaved(
     names: Sequence[str],
     execute: Callable[[str], float],
-    calibrate: Callable[[], tuple[float, float]],
+    calibrate: Callable[[], Sequence[float]],
     repeat: int = 3,
     max_drift: float = MAX_DRIFT,
     retries: int = RETRIES,
@@ -235,7 +241,8 @@ def interleaved(
 ) -> list[Execution]:
     """Execute ``names`` round robin with a calibration around every execution.
 
-    ``execute(name)`` returns the seconds of one execution; ``calibrate()`` returns
+    ``execute(name)`` returns the seconds of one execution (or ``(seconds,
+    cpu_seconds)``); ``calibrate()`` returns
     the fields of a :class:`Calibration` (``(headline_ms, numpy_ms)`` at least).
     An execution whose headline figures drift by more than ``max_drift`` is run
     again, at most ``retries`` times. Returns every
@@ -252,7 +259,11 @@ def interleaved(
         for attempt in range(1, retries + 2):
             seconds = execute(name)
             after = Calibration(*calibrate())
-            ex = Execution(name, k, attempt, seconds, before, after)
+            if isinstance(seconds, tuple):
+                wall, cpu = seconds
+                ex = Execution(name, k, attempt, wall, before, after, cpu)
+            else:
+                ex = Execution(name, k, attempt, seconds, before, after)
             executions.append(ex)
             before = after
             if report is not None:
@@ -330,9 +341,10 @@ def tracking(executions: Sequence[Execution]) -> dict[str, float]:
     For every kept execution ``log(t / c)`` with ``c`` one of: nothing (raw time);
     the headline figure (best of its timings) or the numpy figure, the faster or
     the mean of the two around the execution; the mean of either one's timings,
-    the mean of the two around it. Minus its notebook's mean; pooled standard
-    deviation over notebooks with >= 2 executions. Smaller is steadier (``nan``
-    when no notebook ran twice).
+    the mean of the two around it; and, as a measure of its own, ``log`` of the
+    kernel's CPU seconds. Minus its notebook's mean; pooled standard deviation
+    over notebooks with >= 2 executions. Smaller is steadier (``nan`` when no
+    notebook ran twice or a figure is missing).
     """
 
     def faster(field):
@@ -343,6 +355,7 @@ def tracking(executions: Sequence[Execution]) -> dict[str, float]:
 
     divisors = {
         "raw seconds": lambda ex: 1.0,
+        "kernel CPU seconds": lambda ex: ex.seconds / ex.cpu_seconds,
         "sum(range) best, faster": faster("ms"),
         "sum(range) best, mean": mean("ms"),
         "sum(range) mean, mean": mean("mean_ms"),
@@ -360,8 +373,8 @@ def tracking(executions: Sequence[Execution]) -> dict[str, float]:
         squares = 0.0
         for group in groups.values():
             logs = [math.log(ex.seconds / divisor(ex)) for ex in group]
-            mean = sum(logs) / len(logs)
-            squares += sum((v - mean) ** 2 for v in logs)
+            centre = sum(logs) / len(logs)
+            squares += sum((v - centre) ** 2 for v in logs)
         spread[label] = math.sqrt(squares / dof) if dof else math.nan
     return spread
 
@@ -453,19 +466,26 @@ def apply(times: pd.DataFrame) -> None:
 
 
 # ------------------------------------------------------------------- the run
-def run(nb, cwd) -> float:
-    """Seconds to execute ``nb`` in a fresh kernel from ``cwd``."""
+def run(nb, cwd) -> tuple[float, float]:
+    """Seconds to execute ``nb`` in a fresh kernel from ``cwd``, and the CPU seconds
+    of that kernel (a child process, counted once it has exited and been reaped)."""
     from nbclient import NotebookClient
 
+    def children_cpu():
+        usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return usage.ru_utime + usage.ru_stime
+
+    cpu = children_cpu()
     start = time.perf_counter()
     NotebookClient(
         nb, timeout=600, resources={"metadata": {"path": str(cwd)}}
     ).execute()
-    return time.perf_counter() - start
+    return time.perf_counter() - start, children_cpu() - cpu
 
 
-def execute(name: str) -> float:
-    """Seconds to execute the chapter ``name`` (or the empty baseline)."""
+def execute(name: str) -> tuple[float, float]:
+    """Seconds and kernel CPU seconds to execute the chapter ``name`` (or the empty
+    baseline)."""
     if name == BASELINE:
         nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("1")])
     else:
@@ -487,7 +507,8 @@ def print_execution(ex: Execution) -> None:
         f"  {ex.notebook:38s} round {ex.round + 1} try {ex.attempt}: "
         f"{ex.seconds:6.1f} s  calibration {ex.before_ms:5.1f} -> {ex.after_ms:5.1f} ms"
         f" ({ex.drift:4.0%})  numpy {ex.numpy_before_ms:5.2f} -> "
-        f"{ex.numpy_after_ms:5.2f} ms  at ref. {ex.reference_s:6.1f} s",
+        f"{ex.numpy_after_ms:5.2f} ms  at ref. {ex.reference_s:6.1f} s"
+        f"  kernel CPU {ex.cpu_seconds:5.1f} s",
         flush=True,
     )
 
@@ -523,8 +544,8 @@ def print_table(executions: Sequence[Execution], max_drift: float) -> None:
         f"{total:9.1f}"
         + ("" if total <= COURSE_GOAL_S else "  OVER 2 min at the reference")
     )
-    spread = tracking(executions)
-    if not any(math.isnan(v) for v in spread.values()):
+    spread = {k: v for k, v in tracking(executions).items() if not math.isnan(v)}
+    if spread:
         print("spread of log(seconds / calibration) across a notebook's executions:")
         for label, value in spread.items():
             print(f"  {label:24s} {value:.3f}")

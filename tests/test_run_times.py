@@ -34,15 +34,17 @@ class FakeMachine:
     numpy figure is the headline one / 5, the means of the timings 10% above the
     best), with a log of every call in order."""
 
-    def __init__(self, seconds, figures):
+    def __init__(self, seconds, figures, cpu=False):
         self.seconds = seconds
         self.figures = list(figures)
+        self.cpu = cpu
         self.log = []
 
     def execute(self, name):
         self.log.append(name)
         value = self.seconds[name]
-        return value.pop(0) if isinstance(value, list) else value
+        value = value.pop(0) if isinstance(value, list) else value
+        return (value, value * 0.8) if self.cpu else value
 
     def calibrate(self):
         self.log.append("cal")
@@ -219,10 +221,11 @@ def test_the_table_names_the_figures_and_what_drifted(capsys):
 
 def test_tracking_prefers_the_workload_that_moves_with_the_notebooks():
     # the machine slows down 1.5x for round 2: the notebook and the numpy figure
-    # slow down with it, the headline figure slows 2x
+    # slow down with it, the headline figure slows 2x; the kernel's CPU seconds
+    # do not move at all
     def ex(k, seconds, headline, numpy):
         cal = tn.Calibration(headline, numpy, headline, numpy)
-        return tn.Execution("a", k, 1, seconds, cal, cal)
+        return tn.Execution("a", k, 1, seconds, cal, cal, cpu_seconds=9.0)
 
     executions = [
         ex(0, 10.0, 20.0, 4.0),
@@ -230,6 +233,7 @@ def test_tracking_prefers_the_workload_that_moves_with_the_notebooks():
         ex(2, 10.0, 20.0, 4.0),
     ]
     spread = tn.tracking(executions)
+    assert spread["kernel CPU seconds"] == 0.0
     assert spread["numpy best, faster"] == pytest.approx(0.0, abs=1e-12)
     assert spread["numpy mean, mean"] == pytest.approx(0.0, abs=1e-12)
     assert spread["raw seconds"] > 0.1
@@ -238,8 +242,9 @@ def test_tracking_prefers_the_workload_that_moves_with_the_notebooks():
 
 
 def test_executions_round_trip_through_their_file(tmp_path):
-    machine = FakeMachine({"a": [3.0, 4.0]}, [20.0, 30.0, 30.0])
+    machine = FakeMachine({"a": [3.0, 4.0]}, [20.0, 30.0, 30.0], cpu=True)
     executions = tn.interleaved(["a"], machine.execute, machine.calibrate, 1, 0.1)
+    assert [ex.cpu_seconds for ex in executions] == [pytest.approx(2.4), 3.2]
     path = tmp_path / "executions.csv"
     tn.save_executions(executions, path)
     assert tn.read_executions([path]) == executions

@@ -29,11 +29,13 @@ steady the ratio notebook-time / calibration is for either workload (the spread 
 ``log(t / c)`` across a notebook's executions, pooled over notebooks: the workload
 that tracks the notebooks better has the smaller spread). ``--executions FILE``
 saves every execution, rejected attempts included, for that comparison across runs
-(``--no-run --tracking FILE ...``). A calibration samples the machine for under a
-second, a notebook's time integrates over up to a minute: on a loaded machine whose
-speed comes in bursts neither workload tracks the notebooks (the raw seconds are
-then steadier than any scaled figure), so the figures to write come from an idle
-machine; the "apart" column shows how far a notebook's scaled executions disagree.
+(``--no-run --tracking FILE ...``); each execution also records the CPU seconds of
+its kernel, compared there as a figure of its own. A calibration samples the
+machine for under a second, a notebook's time integrates over up to a minute: on a
+loaded machine whose speed comes in bursts neither workload tracks the notebooks
+(the raw seconds are then steadier than any scaled figure), so the figures to write
+come from an idle machine; the "apart" column shows how far a notebook's scaled
+executions disagree.
 
 Goals on the reference machine: each chapter under 20 s, the course under 2 minutes.
 
@@ -553,6 +555,20 @@ def print_table(executions: Sequence[Execution], max_drift: float) -> None:
         print(f"DRIFTED after every retry: {line}")
 
 
+def check_writable(
+    executions: Sequence[Execution], max_drift: float, retries: int
+) -> None:
+    """Raise ``SystemExit`` naming every notebook whose last attempt still drifted
+    by more than ``max_drift`` (the run must not be written)."""
+    refused = refusals(executions, max_drift)
+    if refused:
+        raise SystemExit(
+            f"not written: the calibration drifted by more than {max_drift:.0%} "
+            f"around {len(refused)} execution(s) even after {retries} re-runs; "
+            "rerun on a steadier machine:\n  " + "\n  ".join(refused)
+        )
+
+
 def save_executions(executions: Sequence[Execution], path: Path) -> None:
     """Every execution (rejected attempts included) as a CSV, for :func:`tracking`
     across runs (see :func:`read_executions`)."""
@@ -616,15 +632,8 @@ def main():
         if args.executions:
             save_executions(executions, args.executions)
         print_table(executions, args.max_drift)
-        refused = refusals(executions, args.max_drift)
-        if args.write and refused:
-            raise SystemExit(
-                "not written: the calibration drifted by more than "
-                f"{args.max_drift:.0%} around {len(refused)} execution(s) even "
-                f"after {args.retries} re-runs; rerun on a steadier machine:\n  "
-                + "\n  ".join(refused)
-            )
         if args.write:
+            check_writable(executions, args.max_drift, args.retries)
             TIMES.parent.mkdir(exist_ok=True)
             summarize(executions).to_csv(TIMES, index=False, lineterminator="\n")
     if args.apply:

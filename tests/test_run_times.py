@@ -151,6 +151,22 @@ def test_retries_are_bounded_then_the_run_is_refused_naming_the_notebook():
     assert tn.summarize(executions).set_index("notebook").loc["a"].reruns == 2
 
 
+def test_a_run_with_a_drifting_execution_is_not_written():
+    # "a" sees 20 -> 20 ms; "b" 20 -> 30, 30 -> 40, 40 -> 60 ms: refused
+    figures = [20.0, 20.0, 30.0, 40.0, 60.0]
+    machine = FakeMachine({"a": 5.0, "b": 6.0}, figures)
+    executions = tn.interleaved(
+        ["a", "b"], machine.execute, machine.calibrate, 1, 0.1, 2
+    )
+    with pytest.raises(SystemExit, match=r"even after 2 re-runs") as refused:
+        tn.check_writable(executions, 0.1, 2)
+    assert "b (round 1, attempt 3): calibration 40.0 ms before, 60.0 ms after" in str(
+        refused.value
+    )
+    assert "a (round" not in str(refused.value)
+    tn.check_writable(executions[:1], 0.1, 2)  # "a" alone may be written
+
+
 def test_retries_zero_runs_each_notebook_once():
     machine = FakeMachine({"a": 5.0}, [20.0, 40.0])
     executions = tn.interleaved(["a"], machine.execute, machine.calibrate, 1, 0.1, 0)

@@ -591,9 +591,21 @@ def read_executions(paths: Sequence[Path]) -> list[Execution]:
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--max-drift", type=float, default=MAX_DRIFT)
-    parser.add_argument("--retries", type=int, default=RETRIES)
+    parser.add_argument(
+        "--repeat", type=int, default=3, help="executions of each notebook (median)"
+    )
+    parser.add_argument(
+        "--max-drift",
+        type=float,
+        default=MAX_DRIFT,
+        help="re-run an execution whose calibrations moved by more (a fraction)",
+    )
+    parser.add_argument(
+        "--retries",
+        type=int,
+        default=RETRIES,
+        help="re-runs of a drifting execution before --write is refused",
+    )
     parser.add_argument("--write", action="store_true", help=f"save the run as {TIMES}")
     parser.add_argument(
         "--apply",

@@ -67,6 +67,7 @@ from rlbook.pg import (
     GaussianPolicy,
     LinearSoftmaxPolicy,
     MLPSoftmaxPolicy,
+    _greedy_batch,
     softmax,
 )
 from rlbook.rollout import TrainingRun, make_history
@@ -348,7 +349,8 @@ class PPOAgent:
 
     ``choose_action(state)`` samples from :math:`\\pi(\\cdot|s)` with the agent's
     generator; ``greedy_action(state)`` is the most probable action (softmax) or
-    the mean clipped to the bounds (Gaussian) and draws nothing.
+    the mean clipped to the bounds (Gaussian) and draws nothing;
+    ``greedy_actions(states)`` answers a batch exactly as ``greedy_action``.
 
     Attributes
     ----------
@@ -402,6 +404,16 @@ class PPOAgent:
             return a.astype(self.action_dtype)
         z = self.policy.logits(np.asarray(state, dtype=float)).tolist()
         return z.index(max(z))
+
+    def greedy_actions(self, states: Any) -> list:
+        """``[greedy_action(s) for s in states]``, exactly: for a softmax policy
+        from one batched pass of the logits where it is sure
+        (:func:`rlbook.pg._greedy_batch`; the lockstep evaluation of
+        :mod:`rlbook.evaluation` uses it)."""
+        states = list(states)
+        if self.continuous:
+            return [self.greedy_action(s) for s in states]
+        return _greedy_batch(self.policy, states, self.greedy_action)
 
 
 # ------------------------------------------------------------------ environments

@@ -47,7 +47,17 @@ from rlbook._validate import (
 )
 from rlbook.evaluation import SOLVED_EPISODES, check_seeds, return_bound, solved_check
 from rlbook.exploration import LinearSchedule, UniformStream, select_epsilon_greedy
-from rlbook.nn import MLP, Adam, _clip_norm, _huber, _mse, huber_loss, mse_loss
+from rlbook.nn import (
+    MLP,
+    Adam,
+    _clip_norm,
+    _huber,
+    _mse,
+    bounded_forward,
+    huber_loss,
+    mse_loss,
+    sure_argmax,
+)
 from rlbook.rollout import TrainingRun, make_history
 
 __all__ = [
@@ -411,6 +421,25 @@ class DQNAgent:
         """``argmax_a Q(state, a)`` (the first maximiser; exact ties between
         float Q-values do not occur once training has started)."""
         return int(self.q_values(state).argmax())
+
+    def greedy_actions(self, states: Any) -> list[int]:
+        """``[greedy_action(s) for s in states]``, exactly, from one batched pass
+        of the online network where :func:`rlbook.nn.sure_argmax` finds its
+        argmax sure (the lockstep evaluation of :mod:`rlbook.evaluation` uses it);
+        any other state (a near tie, not a float vector of ``obs_dim`` numbers) is
+        decided by :meth:`greedy_action`."""
+        states = list(states)
+        if not states or not all(
+            type(s) is np.ndarray and s.shape == (self.obs_dim,) and s.dtype.kind == "f"
+            for s in states
+        ):
+            return [self.greedy_action(s) for s in states]
+        X = np.array(states, dtype=self.dtype)
+        Z, bound = bounded_forward(self.q._layer_weights(), self.q.activation, X)
+        actions, sure = sure_argmax(Z, bound)
+        for i in np.flatnonzero(~sure).tolist():
+            actions[i] = self.greedy_action(states[i])
+        return actions
 
     def choose_action(self, state: Any) -> int:
         """ε-greedy action (:func:`rlbook.exploration.select_epsilon_greedy`, ties

@@ -76,10 +76,12 @@ __all__ = [
     "Linear",
     "ReLU",
     "Tanh",
+    "bounded_forward",
     "clip_grad_norm",
     "gradient_check",
     "huber_loss",
     "mse_loss",
+    "sure_argmax",
 ]
 
 _DTYPES = (np.float32, np.float64)
@@ -560,6 +562,10 @@ class MLP:
 
     __call__ = predict
 
+    def _layer_weights(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """``[(W1, b1), (W2, b2), ...]``, for :func:`bounded_forward`."""
+        return [(lin.W, lin.b) for lin in self._linear]
+
     def copy(self) -> MLP:
         """An independent network with the same sizes and a copy of the weights
         (how a target network starts)."""
@@ -688,6 +694,75 @@ def _npz_path(path: Any, where: str) -> Path:
         raise ValueError(f"{where}: path must be a file name, got {path!r}")
     path = Path(path)
     return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
+
+
+# ----------------------------------------------------- batched decisions, exactly
+def bounded_forward(
+    layers: Sequence[tuple[np.ndarray, np.ndarray]],
+    activation: str | None,
+    X: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The outputs of an MLP (``layers`` = its ``[(W1, b1), ...]``, ``activation``
+    between them) for a batch ``X`` (batch, n_in) of the weights' dtype, and per
+    output a bound eight times the rounding error of any evaluation of it.
+
+    Layer by layer, with ``e`` the input's bound: ``u = h W + b`` is within
+    :math:`\\gamma_{n+1} (|h| |W| + |b|) + e |W|` of its exact value in any
+    summation order (:math:`\\gamma_k \\approx k u`, ``u`` the unit roundoff),
+    taken as :math:`4 (n + 2)\\,\\epsilon (|h| |W| + |b|) + e |W|` with
+    :math:`\\epsilon = 2 u` the dtype's machine epsilon; ReLU adds nothing and
+    tanh (1-Lipschitz) adds :math:`32\\epsilon`, eight times 8 ulps of a value in
+    [-1, 1]. So two evaluations of one row (a batch and a single state, say)
+    differ by at most a quarter of the bound.
+
+    Returns
+    -------
+    (Z, bound) : arrays of shape (batch, n_out)
+
+    Examples
+    --------
+    >>> W, b = np.array([[1.0, -1.0]]), np.zeros(2)
+    >>> Z, bound = bounded_forward([(W, b)], None, np.array([[2.0]]))
+    >>> Z.tolist(), bool(np.all(bound < 1e-14))
+    ([[2.0, -2.0]], True)
+    """
+    eps = float(np.finfo(X.dtype).eps)
+    Z, err = X, None
+    for k, (W, b) in enumerate(layers):
+        if k and activation == "tanh":
+            Z, err = np.tanh(Z), err + 32 * eps
+        elif k and activation == "relu":
+            Z = np.maximum(Z, 0)
+        elif k:
+            raise ValueError(f"activation must be 'tanh' or 'relu', got {activation!r}")
+        absW = np.abs(W)
+        bound = np.abs(Z) @ absW + np.abs(b)
+        bound *= 4 * (W.shape[0] + 2) * eps
+        if err is not None:
+            bound += err @ absW
+        Z, err = Z @ W + b, bound
+    return Z, err
+
+
+def sure_argmax(Z: np.ndarray, bound: np.ndarray) -> tuple[list[int], np.ndarray]:
+    """Each row's argmax (the first maximiser) and whether it is sure: the best
+    output beats every other by more than the sum of their two bounds
+    (:func:`bounded_forward`), so any other evaluation of the row has the same
+    argmax, strictly. False for a row with a NaN or infinite output.
+
+    Examples
+    --------
+    >>> Z = np.array([[1.0, 0.0], [1.0, 1.0 - 1e-12]])
+    >>> best, sure = sure_argmax(Z, np.full((2, 2), 1e-10))
+    >>> best, sure.tolist()
+    ([0, 0], [True, False])
+    """
+    rows, best = np.arange(Z.shape[0]), Z.argmax(axis=1)
+    # the margin of the best output over each other one, beyond that one's bound
+    margin = Z[rows, best][:, None] - Z - bound
+    margin[rows, best] = np.inf
+    sure = margin.min(axis=1) > bound[rows, best]  # False for NaN or inf
+    return best.tolist(), sure
 
 
 # --------------------------------------------------------------------------- Adam

@@ -72,7 +72,7 @@ from rlbook.evaluation import (
     return_bound,
     solved_check,
 )
-from rlbook.nn import MLP, Adam, mse_loss
+from rlbook.nn import MLP, Adam, bounded_forward, mse_loss, sure_argmax
 from rlbook.rollout import FastStep, TrainingRun, make_history
 
 __all__ = [
@@ -477,9 +477,6 @@ class MLPSoftmaxPolicy(_SoftmaxPolicy):
         return self.net.backward(dz, cache)[1]
 
 
-_EPS = float(np.finfo(float).eps)
-
-
 class PolicyGradientAgent:
     """An agent acting with a softmax policy.
 
@@ -549,51 +546,17 @@ class PolicyGradientAgent:
         return _greedy_batch(self.policy, list(states), self.greedy_action)
 
 
-def _logits_and_bounds(policy: Any, X: np.ndarray) -> tuple | None:
-    """The logits of a (batch, n_features) float64 batch and a bound per logit
-    eight times the rounding error of any evaluation of them; None for a policy
-    other than a linear or float64 tanh/ReLU MLP softmax policy.
-
-    Layer by layer, with ``e`` the input's bound: ``u = h W + b`` is within
-    :math:`\\gamma_{n+1} (|h| |W| + |b|) + e |W|` of its exact value in any
-    summation order (:math:`\\gamma_k \\approx k\\,2^{-53}`), taken as
-    :math:`4 (n + 2)\\,\\epsilon (|h| |W| + |b|) + e |W|`; ReLU adds nothing and
-    tanh (1-Lipschitz) adds :math:`32\\epsilon`, eight times 8 ulps of a value in
-    [-1, 1] (:math:`\\epsilon = 2^{-52}`)."""
-    if isinstance(policy, LinearSoftmaxPolicy):
-        layers, act = [(policy.params["W"], policy.params["b"])], None
-    elif isinstance(policy, MLPSoftmaxPolicy) and policy.net.dtype == np.float64:
-        layers = [(lin.W, lin.b) for lin in policy.net._linear]
-        act = policy.net.activation
-    else:
-        return None
-    Z, err = X, None
-    for k, (W, b) in enumerate(layers):
-        if k and act == "tanh":
-            Z, err = np.tanh(Z), err + 32 * _EPS
-        elif k:
-            Z = np.maximum(Z, 0.0)
-        absW = np.abs(W)
-        bound = np.abs(Z) @ absW + np.abs(b)
-        bound *= 4 * (W.shape[0] + 2) * _EPS
-        if err is not None:
-            bound += err @ absW
-        Z, err = Z @ W + b, bound
-    return Z, err
-
-
 def _greedy_batch(policy: Any, states: list, one: Any) -> list[int]:
     """``[one(s) for s in states]`` for ``one(s)`` = the largest logit of
     ``policy`` at ``s`` (ties to the lowest index), exactly, from one batched pass
     for a linear or MLP softmax policy.
 
     The batch may round differently from one state's pass, but both are within
-    an eighth of :func:`_logits_and_bounds`'s bound of the exact logits. The
-    batch keeps its argmax for a state whose best logit beats every other by
-    more than the sum of their two bounds, as one state's pass then has the same
-    argmax, strictly. Any other state (a near tie, a non-finite logit, not a
-    float vector of ``n_features`` numbers), and every state of another policy,
-    is decided by ``one``.
+    an eighth of :func:`rlbook.nn.bounded_forward`'s bound of the exact logits,
+    so where :func:`rlbook.nn.sure_argmax` finds the batch's argmax sure, one
+    state's pass has the same argmax, strictly. Any other state (a near tie, a
+    non-finite logit, not a float vector of ``n_features`` numbers), and every
+    state of another policy, is decided by ``one``.
 
     Examples
     --------
@@ -606,21 +569,23 @@ def _greedy_batch(policy: Any, states: list, one: Any) -> list[int]:
     True
     """
     d = getattr(policy, "n_features", 0)
-    out = None
-    if states and all(
-        type(s) is np.ndarray and s.shape == (d,) and s.dtype.kind == "f"
-        for s in states
+    if isinstance(policy, LinearSoftmaxPolicy):
+        layers, act = [(policy.params["W"], policy.params["b"])], None
+    elif isinstance(policy, MLPSoftmaxPolicy) and policy.net.dtype == np.float64:
+        layers, act = policy.net._layer_weights(), policy.net.activation
+    else:
+        layers = None
+    if (
+        not states
+        or layers is None
+        or not all(
+            type(s) is np.ndarray and s.shape == (d,) and s.dtype.kind == "f"
+            for s in states
+        )
     ):
-        out = _logits_and_bounds(policy, np.array(states, dtype=float))
-    if out is None:
         return [one(s) for s in states]
-    Z, bound = out
-    rows, best = np.arange(len(states)), Z.argmax(axis=1)
-    # the margin of the best logit over each other one, beyond that one's bound
-    margin = Z[rows, best][:, None] - Z - bound
-    margin[rows, best] = np.inf
-    sure = margin.min(axis=1) > bound[rows, best]  # False for NaN or inf
-    actions = best.tolist()
+    Z, bound = bounded_forward(layers, act, np.array(states, dtype=float))
+    actions, sure = sure_argmax(Z, bound)
     for i in np.flatnonzero(~sure).tolist():
         actions[i] = one(states[i])
     return actions

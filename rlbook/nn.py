@@ -455,6 +455,8 @@ class MLP:
             elif isinstance(layer, ReLU):  # ReLU.forward, in place: x is the
                 c = x > 0  # previous Linear's own output, which nothing else holds
                 np.multiply(x, c, out=x)
+            elif isinstance(layer, Tanh):  # Tanh.forward, in place (as ReLU)
+                c = np.tanh(x, out=x)  # the cache is the output
             else:
                 x, c = layer.forward(x)
             caches.append(c)

@@ -58,6 +58,7 @@ from rlbook._validate import (
 from rlbook.dqn import _fast_step
 from rlbook.evaluation import (
     SOLVED_EPISODES,
+    _lane_copy,
     check_seeds,
     return_bound,
     solved_check,
@@ -418,7 +419,8 @@ class PPOAgent:
 
 # ------------------------------------------------------------------ environments
 def _make_envs(env_or_vector_env: Any, n_envs: int) -> list:
-    """The N environments to step: a SyncVectorEnv's own, or copies of one env."""
+    """The N environments to step: a SyncVectorEnv's own, or one env and copies
+    of it."""
     if isinstance(env_or_vector_env, gym.vector.VectorEnv):
         envs = getattr(env_or_vector_env, "envs", None)
         if envs is None:
@@ -432,8 +434,9 @@ def _make_envs(env_or_vector_env: Any, n_envs: int) -> list:
             "env_or_vector_env must be a gymnasium.Env or SyncVectorEnv, got "
             f"{type(env_or_vector_env).__name__}"
         )
+    # private copies check a Python int action in one comparison (_lane_copy)
     return [env_or_vector_env] + [
-        copy.deepcopy(env_or_vector_env) for _ in range(n_envs - 1)
+        _lane_copy(env_or_vector_env) for _ in range(n_envs - 1)
     ]
 
 

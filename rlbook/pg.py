@@ -72,7 +72,7 @@ from rlbook.evaluation import (
     return_bound,
     solved_check,
 )
-from rlbook.nn import MLP, Adam, mse_loss
+from rlbook.nn import MLP, Adam, bounded_forward, mse_loss, sure_argmax
 from rlbook.rollout import FastStep, TrainingRun, make_history
 
 __all__ = [
@@ -477,9 +477,6 @@ class MLPSoftmaxPolicy(_SoftmaxPolicy):
         return self.net.backward(dz, cache)[1]
 
 
-_EPS = float(np.finfo(float).eps)
-
-
 class PolicyGradientAgent:
     """An agent acting with a softmax policy.
 
@@ -544,43 +541,54 @@ class PolicyGradientAgent:
         return z.index(max(z))
 
     def greedy_actions(self, states: Any) -> list[int]:
-        """``[greedy_action(s) for s in states]``, exactly, from one batched
-        product for the linear policy (the lockstep evaluation's batch).
+        """``[greedy_action(s) for s in states]``, exactly, from one batched pass
+        of the logits where it is sure (:func:`_greedy_batch`)."""
+        return _greedy_batch(self.policy, list(states), self.greedy_action)
 
-        ``X @ W + b`` for a batch may round differently from ``x @ W + b`` for
-        one state, but in any summation order (with or without fused
-        multiply-adds) each logit is within
-        :math:`\\gamma_{d+1} (\\sum_i |x_i W_{ia}| + |b_a|)` of its exact value,
-        :math:`\\gamma_k \\approx k\\,2^{-53}`. The batch keeps its argmax for a
-        state whose best logit beats every other by more than the sum of their
-        two bounds taken as :math:`4 (d + 2)\\,\\epsilon` times that sum
-        (:math:`\\epsilon = 2^{-52}`: eight times the worst case), as the
-        one-state product then has the same argmax. Any other state (a near tie,
-        a non-finite logit, not a float vector of ``n_features`` numbers), and
-        every state of another policy, is decided by :meth:`greedy_action`.
-        """
-        states = list(states)
-        pi = self.policy
-        d = getattr(pi, "n_features", 0)
-        if not isinstance(pi, LinearSoftmaxPolicy) or not all(
+
+def _greedy_batch(policy: Any, states: list, one: Any) -> list[int]:
+    """``[one(s) for s in states]`` for ``one(s)`` = the largest logit of
+    ``policy`` at ``s`` (ties to the lowest index), exactly, from one batched pass
+    for a linear or MLP softmax policy.
+
+    The batch may round differently from one state's pass, but both are within
+    an eighth of :func:`rlbook.nn.bounded_forward`'s bound of the exact logits,
+    so where :func:`rlbook.nn.sure_argmax` finds the batch's argmax sure, one
+    state's pass has the same argmax, strictly. Any other state (a near tie, a
+    non-finite logit, not a float vector of ``n_features`` numbers), and every
+    state of another policy, is decided by ``one``.
+
+    Examples
+    --------
+    >>> pi = LinearSoftmaxPolicy(2, 2, init_scale=1.0, rng=np.random.default_rng(0))
+    >>> agent = PolicyGradientAgent(pi)
+    >>> states = [np.array([1.0, 2.0]), np.array([-3.0, 0.5])]
+    >>> _greedy_batch(pi, states, agent.greedy_action) == [
+    ...     agent.greedy_action(s) for s in states
+    ... ]
+    True
+    """
+    d = getattr(policy, "n_features", 0)
+    if isinstance(policy, LinearSoftmaxPolicy):
+        layers, act = [(policy.params["W"], policy.params["b"])], None
+    elif isinstance(policy, MLPSoftmaxPolicy) and policy.net.dtype == np.float64:
+        layers, act = policy.net._layer_weights(), policy.net.activation
+    else:
+        layers = None
+    if (
+        not states
+        or layers is None
+        or not all(
             type(s) is np.ndarray and s.shape == (d,) and s.dtype.kind == "f"
             for s in states
-        ):
-            return [self.greedy_action(s) for s in states]
-        W, b = pi.params["W"], pi.params["b"]
-        X = np.array(states, dtype=float)
-        Z = X @ W + b
-        bound = np.abs(X) @ np.abs(W) + np.abs(b)
-        bound *= 4 * (d + 2) * _EPS
-        rows, best = np.arange(len(states)), Z.argmax(axis=1)
-        # the margin of the best logit over each other one, beyond that one's bound
-        margin = Z[rows, best][:, None] - Z - bound
-        margin[rows, best] = np.inf
-        sure = margin.min(axis=1) > bound[rows, best]  # False for NaN or inf
-        out = best.tolist()
-        for i in np.flatnonzero(~sure).tolist():
-            out[i] = self.greedy_action(states[i])
-        return out
+        )
+    ):
+        return [one(s) for s in states]
+    Z, bound = bounded_forward(layers, act, np.array(states, dtype=float))
+    actions, sure = sure_argmax(Z, bound)
+    for i in np.flatnonzero(~sure).tolist():
+        actions[i] = one(states[i])
+    return actions
 
 
 # ------------------------------------------------------------------ training

@@ -58,6 +58,7 @@ from rlbook._validate import (
 from rlbook.dqn import _fast_step
 from rlbook.evaluation import (
     SOLVED_EPISODES,
+    _lane_copy,
     check_seeds,
     return_bound,
     solved_check,
@@ -67,6 +68,7 @@ from rlbook.pg import (
     GaussianPolicy,
     LinearSoftmaxPolicy,
     MLPSoftmaxPolicy,
+    _greedy_batch,
     softmax,
 )
 from rlbook.rollout import TrainingRun, make_history
@@ -348,7 +350,8 @@ class PPOAgent:
 
     ``choose_action(state)`` samples from :math:`\\pi(\\cdot|s)` with the agent's
     generator; ``greedy_action(state)`` is the most probable action (softmax) or
-    the mean clipped to the bounds (Gaussian) and draws nothing.
+    the mean clipped to the bounds (Gaussian) and draws nothing;
+    ``greedy_actions(states)`` answers a batch exactly as ``greedy_action``.
 
     Attributes
     ----------
@@ -403,10 +406,21 @@ class PPOAgent:
         z = self.policy.logits(np.asarray(state, dtype=float)).tolist()
         return z.index(max(z))
 
+    def greedy_actions(self, states: Any) -> list:
+        """``[greedy_action(s) for s in states]``, exactly: for a softmax policy
+        from one batched pass of the logits where it is sure
+        (:func:`rlbook.pg._greedy_batch`; the lockstep evaluation of
+        :mod:`rlbook.evaluation` uses it)."""
+        states = list(states)
+        if self.continuous:
+            return [self.greedy_action(s) for s in states]
+        return _greedy_batch(self.policy, states, self.greedy_action)
+
 
 # ------------------------------------------------------------------ environments
 def _make_envs(env_or_vector_env: Any, n_envs: int) -> list:
-    """The N environments to step: a SyncVectorEnv's own, or copies of one env."""
+    """The N environments to step: a SyncVectorEnv's own, or one env and copies
+    of it."""
     if isinstance(env_or_vector_env, gym.vector.VectorEnv):
         envs = getattr(env_or_vector_env, "envs", None)
         if envs is None:
@@ -420,8 +434,9 @@ def _make_envs(env_or_vector_env: Any, n_envs: int) -> list:
             "env_or_vector_env must be a gymnasium.Env or SyncVectorEnv, got "
             f"{type(env_or_vector_env).__name__}"
         )
+    # private copies check a Python int action in one comparison (_lane_copy)
     return [env_or_vector_env] + [
-        copy.deepcopy(env_or_vector_env) for _ in range(n_envs - 1)
+        _lane_copy(env_or_vector_env) for _ in range(n_envs - 1)
     ]
 
 

@@ -1,18 +1,18 @@
-"""Chapter 6's learners before and after a change, interleaved (issue 19).
+"""Chapters 5, 6 and 7's learners before and after a change, interleaved (issue 19).
 
     python benchmarks/bench_pg_checks.py --before DIR [--seeds 0-2]
-        [--variants reinforce,actor_critic] [--repeats 1]
+        [--variants reinforce,actor_critic,dqn,ppo] [--repeats 1]
 
 ``DIR`` is another checkout of the project (for instance ``git worktree add DIR
 <commit>``). For every repeat, seed and variant the default learner
-(``train_reinforce`` / ``train_actor_critic`` on CartPole-v1 with its early-stop
-checks, as a reader calls it) runs once with ``DIR``'s code and once with this
-checkout's, each in a fresh process, the two alternating which goes first. Each
-run reports its wall time (and the process's CPU time, less sensitive to other
-processes' load), the time spent in its early-stop checks
-(:func:`rlbook.evaluation.solved_check`), its counted steps and a digest of its
-history (without the ``time_s`` column): the digests must agree, since the change
-may make the learners faster but must not change a single result.
+(``train_reinforce`` / ``train_actor_critic`` / ``train_dqn`` / ``train_ppo`` on
+CartPole-v1 with its early-stop checks, as a reader calls it) runs once with
+``DIR``'s code and once with this checkout's, each in a fresh process, the two
+alternating which goes first. Each run reports its wall time (and the process's
+CPU time, less sensitive to other processes' load), the time spent in its
+early-stop checks (:func:`rlbook.evaluation.solved_check`), its counted steps and a
+digest of its history (without the ``time_s`` column): the digests must agree,
+since the change may make the learners faster but must not change a single result.
 
 Printed: one row per run, then per variant the median wall time before and after,
 their ratio and the checks' share of the wall time. Absolute seconds depend on the
@@ -36,13 +36,19 @@ sys.path.insert(0, str(ROOT))
 from rlbook.experiments import parse_seeds  # noqa: E402
 from rlbook.timing import calibration_ms  # noqa: E402
 
-TRAIN = {"reinforce": "train_reinforce", "actor_critic": "train_actor_critic"}
+#: variant -> (module, training function)
+TRAIN = {
+    "reinforce": ("rlbook.pg", "train_reinforce"),
+    "actor_critic": ("rlbook.pg", "train_actor_critic"),
+    "dqn": ("rlbook.dqn", "train_dqn"),
+    "ppo": ("rlbook.ppo", "train_ppo"),
+}
 
 CHILD = r"""
-import hashlib, json, sys, time
+import hashlib, importlib, json, sys, time
 import gymnasium as gym
 import pandas as pd
-import rlbook.pg as pg
+pg = importlib.import_module(sys.argv[1])
 
 spent = [0.0, 0.0]
 inner = pg.solved_check
@@ -56,7 +62,7 @@ def timed(*args, **kwargs):
         spent[1] += time.process_time() - cpu
 
 pg.solved_check = timed
-train, seed = getattr(pg, sys.argv[1]), int(sys.argv[2])
+train, seed = getattr(pg, sys.argv[2]), int(sys.argv[3])
 env = gym.make("CartPole-v1")
 start, cpu = time.perf_counter(), time.process_time()
 run = train(env, seed=seed)
@@ -77,7 +83,7 @@ def run_one(code_dir: Path, variant: str, seed: int) -> dict:
     """One training run in a fresh process importing rlbook from ``code_dir``."""
     env = {**os.environ, "PYTHONPATH": str(code_dir)}
     out = subprocess.run(
-        [sys.executable, "-c", CHILD, TRAIN[variant], str(seed)],
+        [sys.executable, "-c", CHILD, *TRAIN[variant], str(seed)],
         env=env,
         capture_output=True,
         text=True,
@@ -98,6 +104,9 @@ def main() -> int:
     if not (before / "rlbook" / "pg.py").exists():
         raise SystemExit(f"--before must be a checkout of the project, got {before}")
     seeds, variants = parse_seeds(args.seeds), args.variants.split(",")
+    unknown = sorted(set(variants) - set(TRAIN))
+    if unknown:
+        raise SystemExit(f"--variants: unknown {unknown}; choose from {sorted(TRAIN)}")
     print(f"calibration: sum(range(1000000)) = {calibration_ms():.1f} ms")
     print(
         "variant       seed  code    wall_s   cpu_s  check_s  cpu share  env_steps"

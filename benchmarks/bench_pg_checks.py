@@ -11,8 +11,9 @@ CartPole-v1 with its early-stop checks, as a reader calls it) runs once with
 alternating which goes first. Each run reports its wall time (and the process's
 CPU time, less sensitive to other processes' load), the time spent in its
 early-stop checks (:func:`rlbook.evaluation.solved_check`), its counted steps and a
-digest of its history (without the ``time_s`` column): the digests must agree,
-since the change may make the learners faster but must not change a single result.
+digest of its history (without the seconds: ``time_s``, ``wall_s``): the digests
+must agree, since the change may make the learners faster but must not change a
+single result.
 
 Printed: one row per run, then per variant the median wall time before and after,
 their ratio and the checks' share of the wall time. Absolute seconds depend on the
@@ -67,9 +68,9 @@ env = gym.make("CartPole-v1")
 start, cpu = time.perf_counter(), time.process_time()
 run = train(env, seed=seed)
 wall, cpu = time.perf_counter() - start, time.process_time() - cpu
-h = run.history.drop(columns="time_s")
+h = run.history.drop(columns="time_s", errors="ignore")  # seconds differ
 raw = pd.util.hash_pandas_object(h, index=True).values.tobytes()
-raw += repr(sorted(run.history.attrs.items())).encode()
+raw += repr(sorted(i for i in run.history.attrs.items() if i[0] != "wall_s")).encode()
 print(json.dumps({
     "wall_s": wall, "cpu_s": cpu, "check_s": spent[0], "check_cpu_s": spent[1],
     "env_steps": int(run.history.attrs["env_steps"]),

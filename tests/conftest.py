@@ -1,10 +1,18 @@
 import os
-import shutil
-import tempfile
 
-import matplotlib
-from _book import SHARED
-from hypothesis import settings
+# One BLAS thread per process, set before numpy loads here, in pytest-xdist's
+# workers and in the notebook kernels (they inherit the environment). The run
+# already keeps both cores busy with its two workers; OpenBLAS's own threads on
+# top of them only wait for each other (test_ppo took five times the CPU time).
+# The results are the same: the stored notebook outputs pass either way.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import shutil  # noqa: E402
+import tempfile  # noqa: E402
+
+import matplotlib  # noqa: E402
+from _book import SHARED  # noqa: E402
+from hypothesis import settings  # noqa: E402
 
 matplotlib.use("Agg")  # tests draw figures without a screen; notebooks keep inline
 

@@ -159,8 +159,17 @@ def test_student_pack_installs_in_a_fresh_venv_and_runs_a_chapter(tmp_path):
     from the pack), chapter 1 runs there with only its exercises failing."""
     root = _pack_root(tmp_path)
     venv = tmp_path / "venv"
+    # without a pip of its own (ensurepip's copy takes seconds): the venv's python
+    # runs this environment's pip, which installs into the venv all the same
     subprocess.run(
-        [sys.executable, "-m", "venv", "--system-site-packages", str(venv)],
+        [
+            sys.executable,
+            "-m",
+            "venv",
+            "--system-site-packages",
+            "--without-pip",
+            str(venv),
+        ],
         check=True,
     )
     python = str(venv / "bin" / "python")

@@ -51,6 +51,7 @@ SLOW_FIRST = (
     "tests/test_course_student_flow.py",
     "tests/test_ppo.py",
     "tests/test_site_browser.py",
+    "tests/test_pdf_print.py",
     "notebooks/",
     "tests/test_pg.py",
     "tests/test_plots_widgets.py",

@@ -3,7 +3,8 @@ import os
 # One BLAS thread per process, set before numpy loads here, in pytest-xdist's
 # workers and in the notebook kernels (they inherit the environment). The run
 # already keeps both cores busy with its two workers; OpenBLAS's own threads on
-# top of them only wait for each other (test_ppo took five times the CPU time).
+# top of them only wait for each other (tests/test_ppo.py alone, on an idle
+# machine, spent 51 s of CPU with them and 30 s with one).
 # The results are the same: the stored notebook outputs pass either way.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 

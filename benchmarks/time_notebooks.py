@@ -54,6 +54,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import re
 import resource
 import statistics
@@ -63,8 +64,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
 
-import nbformat
-import pandas as pd
+# the kernels run with one BLAS thread, as under the README's `python -m pytest`
+# (tests/conftest.py sets it for every kernel nbval starts); set before numpy loads
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import nbformat  # noqa: E402
+import pandas as pd  # noqa: E402
 
 from rlbook.timing import (
     REFERENCE_MS,

@@ -82,7 +82,8 @@ print(json.dumps({
 
 def run_one(code_dir: Path, variant: str, seed: int) -> dict:
     """One training run in a fresh process importing rlbook from ``code_dir``."""
-    env = {**os.environ, "PYTHONPATH": str(code_dir)}
+    # one BLAS thread unless asked otherwise, as chapters 5 and 7 run their learners
+    env = {"OPENBLAS_NUM_THREADS": "1", **os.environ, "PYTHONPATH": str(code_dir)}
     out = subprocess.run(
         [sys.executable, "-c", CHILD, *TRAIN[variant], str(seed)],
         env=env,
@@ -113,10 +114,13 @@ def main() -> int:
         "variant       seed  code    wall_s   cpu_s  check_s  cpu share  env_steps"
         "  eval_steps"
     )
-    rows, k = [], 0
-    for _ in range(args.repeats):
-        for seed in seeds:
-            for variant in variants:
+    rows = []
+    for rep in range(args.repeats):
+        for si, seed in enumerate(seeds):
+            for vi, variant in enumerate(variants):
+                # each variant's runs alternate which code goes first (a counter
+                # over all runs would fix the order per variant for an even count)
+                k = rep * len(seeds) + si + vi
                 order = [("before", before), ("after", ROOT)]
                 for tag, code in order if k % 2 == 0 else order[::-1]:
                     r = run_one(code, variant, seed)
@@ -129,7 +133,6 @@ def main() -> int:
                         f"{r['env_steps']:10d} {r['eval_steps']:11d}",
                         flush=True,
                     )
-                k += 1
     same = True
     for variant in variants:
         for seed in seeds:

@@ -102,16 +102,6 @@ COLUMNS = (
     "runs",
     "reruns",
 )
-#: the file written before the interleaved protocol (one calibration at the start
-#: and one at the end); :func:`load_times` still reads it
-LEGACY_COLUMNS = (
-    "notebook",
-    "seconds",
-    "calibration_start_ms",
-    "calibration_end_ms",
-    "reference_s",
-)
-
 #: the chapter header's run-time sentence (up to its full stop)
 HEADER = re.compile(
     r"\*\*Runs in\*\* about \d+ seconds under nbval on the reference machine "
@@ -388,19 +378,8 @@ def tracking(executions: Sequence[Execution]) -> dict[str, float]:
 
 # ------------------------------------------------------------ files and headers
 def load_times(path: Path | None = None) -> pd.DataFrame:
-    """:data:`TIMES` with :data:`COLUMNS`; a file of the earlier protocol
-    (:data:`LEGACY_COLUMNS`) is read with its two figures as the range."""
+    """:data:`TIMES` (or ``path``), checked to have :data:`COLUMNS`."""
     times = pd.read_csv(TIMES if path is None else path)
-    if tuple(times.columns) == LEGACY_COLUMNS:
-        figures = times[["calibration_start_ms", "calibration_end_ms"]]
-        times = times.assign(
-            calibration_min_ms=figures.min(axis=1),
-            calibration_max_ms=figures.max(axis=1),
-            numpy_min_ms=math.nan,
-            numpy_max_ms=math.nan,
-            runs=math.nan,
-            reruns=math.nan,
-        )[list(COLUMNS)]
     if tuple(times.columns) != COLUMNS:
         raise ValueError(
             f"{TIMES.name if path is None else path}: columns {tuple(times.columns)}, "

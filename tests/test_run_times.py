@@ -268,17 +268,8 @@ def test_executions_round_trip_through_their_file(tmp_path):
     assert [ex.round for ex in tn.kept(both)] == [0, 1]
 
 
-def test_a_legacy_file_reads_with_its_two_figures_as_the_range(tmp_path):
+def test_a_file_with_other_columns_is_refused(tmp_path):
     path = tmp_path / "times.csv"
-    path.write_text(
-        ",".join(tn.LEGACY_COLUMNS) + "\n01_x.ipynb,2.7,19.0,17.4,3.9\n",
-        encoding="utf-8",
-    )
-    row = next(tn.load_times(path).itertuples())
-    assert (row.calibration_min_ms, row.calibration_max_ms) == (17.4, 19.0)
-    assert "measured\non a 2-core machine where that figure was 17-19 ms." in (
-        tn.header_sentence(row)
-    )
     path.write_text("notebook,seconds\n01_x.ipynb,2.7\n", encoding="utf-8")
     with pytest.raises(ValueError, match="columns"):
         tn.load_times(path)

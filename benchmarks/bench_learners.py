@@ -16,7 +16,7 @@ run: the seconds, both calibrations, the flag, the seconds scaled to the referen
 machine (``seconds * 25 / mean calibration``), and the counted steps
 (``env_steps``, ``eval_steps``, ``total_env_steps``). The summary per learner uses
 the unflagged runs only. ``--out`` writes the table as CSV (the committed
-``data/bench_learners.csv``, which chapters 5, 6, 7 and 9 quote).
+``data/bench_learners.csv``, which chapters 6 and 9 quote).
 """
 
 from __future__ import annotations

@@ -1,19 +1,16 @@
-"""The printed book: every display equation fits the printed column, and inline
-math sits on the text's baseline. Headless Chromium (Debian's ``chromium``) driven
-through ``rlbook.course.pdf``. That a build prints the same bytes every time, on a
-busy machine too, is tests/test_course_build_twice.py's check."""
+"""The printed book: every display equation fits the printed column (as the build
+measured the layout it printed), and inline math sits on the text's baseline.
+Headless Chromium (Debian's ``chromium``) driven through ``rlbook.course.pdf``.
+That a build prints the same bytes every time, on a busy machine too, is
+tests/test_course_build_twice.py's check."""
 
 import shutil
 
 import pytest
 from _book import book
 
-from rlbook.course.pdf import (
-    MATH_DONE,
-    chromium,
-    prepare_print,
-    serve,
-)
+from rlbook.course.pdf import MATH_DONE, chromium, serve
+from rlbook.course.site import PDF_NAMES
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 pytestmark = pytest.mark.skipif(
@@ -21,48 +18,34 @@ pytestmark = pytest.mark.skipif(
     reason="no chromium on PATH (Debian: apt-get install -y chromium; .ci/run does)",
 )
 
-#: each display equation's content and room (left, right, in CSS px) and its zoom:
-#: an untagged one's ``mjx-math`` within its container, a tagged (full-width) one's
-#: container within the ``div.math`` holding it (as ``FIT_MATH`` measures them)
-MEASURE = """[...document.querySelectorAll('mjx-container[display="true"]')].map(c => {
-    const tagged = c.getAttribute('width') === 'full';
-    const content = tagged ? c : c.querySelector('mjx-math');
-    const m = content.getBoundingClientRect();
-    const box = (tagged ? c.parentElement : c).getBoundingClientRect();
-    return [m.left, m.right, box.left, box.right, content.style.zoom];
-})"""
-
 
 @pytest.fixture(scope="module")
 def site():
     return book()["out"] / "instructor"
 
 
-def test_every_display_equation_fits_the_printed_column(site):
-    """Laid out for print at the printed column's width, no display equation runs
-    past its box; exactly the ones that would (chapters 3 and 6 have some) are
-    scaled down, each to at least half its size."""
-    pages = sorted(p.name for p in site.glob("[0-9][0-9]_*.html"))
-    scaled, report = {}, {}
-    with serve(site) as base, chromium(CHROMIUM) as tools:
-        for page in pages:
-            tools.call("Page.navigate", url=base + page)
-            tools.wait_for("Page.loadEventFired")
-            assert tools.js(MATH_DONE), page
-            fitted = prepare_print(tools)  # leaves the window at the print width
-            rows = tools.js(MEASURE)
-            tools.call("Emulation.clearDeviceMetricsOverride")
-            tools.call("Emulation.setEmulatedMedia", media="")
-            over = [r for r in rows if r[1] > r[3] + 0.5 or r[0] < r[2] - 0.5]
-            if over:
-                report[page] = over
-            zoomed = [i for i, r in enumerate(rows) if r[4]]
-            assert zoomed == [f[0] for f in fitted], page
-            assert all(0.5 <= f[3] < 1 and f[1] > f[2] for f in fitted), fitted
-            scaled[page] = len(fitted)
-    assert not report, f"display equations past the printed column: {report}"
-    assert scaled["03_dynamic_programming.html"] >= 1
-    assert scaled["06_policy_gradients.html"] >= 1
+@pytest.mark.parametrize("name", sorted(PDF_NAMES.values()))
+def test_every_display_equation_fits_the_printed_column(name):
+    """In the layout each PDF is printed from (measured by the build just before
+    printing), no display equation runs past its box; exactly the ones that would
+    (chapters 3 and 6 have some) are scaled down, each to at least half its size.
+    """
+    layout = book()["print_layout"][name]
+    rows, fitted = layout["equations"], layout["fitted"]
+    # as many as the edition's chapter pages have display-math blocks
+    edition = next(e for e, pdf in PDF_NAMES.items() if pdf == name)
+    pages = (book()["out"] / edition).glob("[0-9][0-9]_*.html")
+    blocks = sum(p.read_text("utf-8").count('<div class="math ') for p in pages)
+    assert len(rows) == blocks > 0
+    assert "" not in {r[0] for r in rows}  # each one's chapter is known
+    over = [r for r in rows if r[2] > r[4] + 0.5 or r[1] < r[3] - 0.5]
+    assert not over, f"display equations past the printed column: {over}"
+    zoomed = [i for i, r in enumerate(rows) if r[5]]
+    assert zoomed == [f[0] for f in fitted]
+    assert all(0.5 <= f[3] < 1 and f[1] > f[2] for f in fitted), fitted
+    scaled = {rows[f[0]][0] for f in fitted}
+    assert "document-03_dynamic_programming" in scaled, sorted(scaled)
+    assert "document-06_policy_gradients" in scaled, sorted(scaled)
 
 
 #: a paragraph of the page's own text style, "xnu x xnu n xnu u xnu" with the

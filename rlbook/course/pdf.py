@@ -42,6 +42,7 @@ from pathlib import Path
 from typing import Any
 
 __all__ = [
+    "EQUATIONS",
     "FIT_MATH",
     "MATH_DONE",
     "RELAYOUT",
@@ -163,6 +164,29 @@ FIT_MATH = """(() => {
         }
     });
     return fitted;
+})()"""
+
+
+#: Every display equation of the page as it is laid out when this runs, in page
+#: order: ``[document, content left, content right, room left, room right, zoom]``
+#: (CSS px; ``zoom`` is what :data:`FIT_MATH` set, ``""`` for none). ``document``
+#: is the id of the last ``span#document-...`` before it, which Sphinx's single-page
+#: build puts at the start of each chapter (``""`` before the first); the content
+#: and its room are what :data:`FIT_MATH` compares, so ``content right > room right``
+#: is an equation that runs past its column.
+EQUATIONS = """(() => {
+    let doc = '';
+    const rows = [];
+    const found = 'span[id^="document-"], mjx-container[display="true"]';
+    document.querySelectorAll(found).forEach(e => {
+        if (e.tagName === 'SPAN') { doc = e.id; return; }
+        const tagged = e.getAttribute('width') === 'full';
+        const content = tagged ? e : e.querySelector('mjx-math') || e;
+        const m = content.getBoundingClientRect();
+        const box = (tagged ? e.parentElement : e).getBoundingClientRect();
+        rows.push([doc, m.left, m.right, box.left, box.right, content.style.zoom]);
+    });
+    return rows;
 })()"""
 
 
@@ -319,9 +343,19 @@ def prepare_print(tools: DevTools) -> list[list[float]]:
     return fitted
 
 
-def print_pdf(site: Path, page: str, target: Path, timeout: float = 600) -> Path:
+def print_pdf(
+    site: Path, page: str, target: Path, timeout: float = 600
+) -> dict[str, Any]:
     """Print ``site/page`` to the PDF ``target`` (A4, backgrounds, every
     ``<details>`` unfolded, after MathJax has finished).
+
+    Returns
+    -------
+    dict
+        ``{"pdf": target, "fitted": ..., "equations": ...}``: how the printed
+        layout holds its display equations, read just before printing:
+        :func:`prepare_print`'s value (the ones scaled down) and
+        :data:`EQUATIONS`'s (every one, with its chapter and its room).
 
     Raises
     ------
@@ -334,7 +368,8 @@ def print_pdf(site: Path, page: str, target: Path, timeout: float = 600) -> Path
         tools.wait_for("Page.loadEventFired", timeout=timeout)
         if not tools.js(MATH_DONE):
             raise RuntimeError(f"MathJax did not start on {page}")
-        prepare_print(tools)
+        fitted = prepare_print(tools)
+        equations = tools.js(EQUATIONS)  # reads the layout, changes nothing
         # nothing may change the page while it is printed
         tools.call("Emulation.setScriptExecutionDisabled", value=True)
         result = tools.call(
@@ -354,4 +389,4 @@ def print_pdf(site: Path, page: str, target: Path, timeout: float = 600) -> Path
     if b"127.0.0.1" in pdf:
         raise RuntimeError(f"the PDF of {page} holds the local server's address")
     target.write_bytes(pdf)
-    return target
+    return {"pdf": target, "fitted": fitted, "equations": equations}

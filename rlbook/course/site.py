@@ -647,22 +647,26 @@ def _edition(
     frames: dict[str, str],
     extra: dict[str, bytes],
     pdf: bool,
-) -> tuple[Path, list[str]]:
-    """Build one edition under ``tmp``; returns its site folder and the warnings."""
+) -> tuple[Path, list[str], dict[str, Any] | None]:
+    """Build one edition under ``tmp``; returns its site folder, the warnings and,
+    with ``pdf``, how its PDF holds the display equations (``print_pdf``'s
+    ``fitted`` and ``equations``; else None)."""
     src, doctrees = tmp / "src" / edition, tmp / "doctrees" / edition
     _stage(src, chapters, edition, frames, extra, pdf)
     # myst-nb writes beside the output folder (jupyter_execute/): keep it out
     html = tmp / "html" / edition / edition
     warnings = _sphinx(src, html, doctrees)
     _finish(html, chapters, edition)
+    layout = None
     if pdf:
         from rlbook.course.pdf import print_pdf
 
         single = tmp / "single" / edition / edition
         warnings += _sphinx(src, single, doctrees, builder="singlehtml")
         _copy_mathjax(single)
-        print_pdf(single, "index.html", html / PDF_NAMES[edition])
-    return html, warnings
+        printed = print_pdf(single, "index.html", html / PDF_NAMES[edition])
+        layout = {k: printed[k] for k in ("fitted", "equations")}
+    return html, warnings, layout
 
 
 def _replace(new: Path, out: Path, aside: Path) -> None:
@@ -693,8 +697,11 @@ def build_site(
     Returns
     -------
     dict
-        ``{"out": Path, "pages": [...], "warnings": [...], "pdfs": [...]}``: the
-        HTML pages and PDFs written (relative to ``out``) and Sphinx's warnings.
+        ``{"out": Path, "pages": [...], "warnings": [...], "pdfs": [...],
+        "print_layout": {...}}``: the HTML pages and PDFs written (relative to
+        ``out``), Sphinx's warnings and, for each PDF by its name, how its printed
+        layout holds the display equations (:func:`rlbook.course.pdf.print_pdf`'s
+        ``fitted`` and ``equations``; empty without PDFs).
 
     Raises
     ------
@@ -718,6 +725,7 @@ def build_site(
     pdf = find_chromium() is not None if pdf is None else pdf
     pack = _pack(students, notebooks, chapters)
     warnings: list[str] = []
+    print_layout: dict[str, Any] = {}
     # explorer recipe -> HTML, rendered once for both editions
     frames = render_recipes(list(chapters.values()))
     with tempfile.TemporaryDirectory(prefix=".rlbook-", dir=out.parent) as tmp:
@@ -725,8 +733,12 @@ def build_site(
         new.mkdir()
         for edition in EDITIONS:
             extra = {PACK_NAME: pack} if edition == "student" else {}
-            site, found = _edition(tmp_path, chapters, edition, frames, extra, pdf)
+            site, found, layout = _edition(
+                tmp_path, chapters, edition, frames, extra, pdf
+            )
             warnings += found
+            if layout is not None:
+                print_layout[PDF_NAMES[edition]] = layout
             os.replace(site, new / edition)
         (new / "notebooks").mkdir()
         for stem, nb in students.items():
@@ -738,4 +750,10 @@ def build_site(
         _replace(new, out, tmp_path / "previous")
     pages = sorted(str(p.relative_to(out)) for p in out.rglob("*.html"))
     pdfs = sorted(str(p.relative_to(out)) for p in out.glob("*/rlbook-*.pdf"))
-    return {"out": out, "pages": pages, "warnings": warnings, "pdfs": pdfs}
+    return {
+        "out": out,
+        "pages": pages,
+        "warnings": warnings,
+        "pdfs": pdfs,
+        "print_layout": print_layout,
+    }

@@ -202,10 +202,16 @@ class _TabularAgent:
 
     def _apply(self, s: int, a: int, target: float) -> float:
         """``Q[s, a] += alpha * (target - Q[s, a])``; returns the TD error."""
-        row = self.q_table[s]
-        delta = target - row[a]
-        row[a] += self._alpha * delta
-        return float(delta)
+        q = self.q_table
+        if q.dtype != np.float64:  # arithmetic in the table's own precision
+            delta = target - q[s, a]
+            q[s, a] += self._alpha * delta
+            return float(delta)
+        # on Python floats: the same float64 operations, without numpy scalars
+        old = q.item(s, a)
+        delta = target - old
+        q[s, a] = old + self._alpha * delta
+        return delta
 
 
 class QLearningAgent(_TabularAgent):
@@ -403,7 +409,10 @@ class FastToyTextEnv(gym.Env):
     seeded the same way, so for one seed and one sequence of actions it visits the
     same states, earns the same rewards and stops at the same time (the
     registered time limit, 100 steps on FrozenLake, is applied as a truncation).
-    The ``info`` dict is empty.
+    The ``info`` dict is empty. The draws are taken from ``np_random`` in blocks
+    (the same numbers in the same order, :class:`rlbook.exploration.UniformStream`),
+    so ``np_random`` itself runs ahead of them; a new generator (``reset(seed=...)``
+    or one assigned to ``np_random``) is picked up at the next reset.
 
     Parameters
     ----------
@@ -433,19 +442,40 @@ class FastToyTextEnv(gym.Env):
         self.P = base.P  # the model, so that TabularMDP.from_gymnasium(fast) works
         self.initial_state_distrib = base.initial_state_distrib
         n_s, n_a = int(base.observation_space.n), int(base.action_space.n)
-        self._cum = [
-            [np.cumsum([t[0] for t in base.P[s][a]]).tolist() for a in range(n_a)]
-            for s in range(n_s)
-        ]
-        self._out = [
-            [[(int(t[1]), t[2], bool(t[3])) for t in base.P[s][a]] for a in range(n_a)]
-            for s in range(n_s)
+        # model[s][a] = (cumulative probabilities, outcomes); the probabilities
+        # are None for a transition with one outcome (its draw picks nothing)
+        self._model = [
+            [self._transition(base.P[s][a]) for a in range(n_a)] for s in range(n_s)
         ]
         self._start = np.cumsum(base.initial_state_distrib).tolist()
         spec = getattr(env, "spec", None)
         limit = getattr(spec, "max_episode_steps", None)
-        self.max_episode_steps = None if limit is None else int(limit)
+        self.max_episode_steps = limit
         self.s, self._t = 0, 0
+        self._rng, self._uniform = None, self._not_reset
+
+    @property
+    def max_episode_steps(self) -> int | None:
+        """The time limit: an episode is truncated after this many steps (None:
+        never). The registered one by default; it may be changed."""
+        return self._max_steps
+
+    @max_episode_steps.setter
+    def max_episode_steps(self, value: int | None) -> None:
+        self._max_steps = (
+            None if value is None else check_int(value, "max_episode_steps", low=1)
+        )
+        self._limit = math.inf if value is None else self._max_steps
+
+    @staticmethod
+    def _not_reset() -> float:
+        raise gym.error.ResetNeeded("call reset() before step(), as in Gymnasium")
+
+    @staticmethod
+    def _transition(outcomes: list) -> tuple[list[float] | None, list[tuple]]:
+        cum = np.cumsum([t[0] for t in outcomes]).tolist()
+        out = [(int(t[1]), t[2], bool(t[3])) for t in outcomes]
+        return (cum if len(out) > 1 else None), out
 
     @staticmethod
     def _pick(cum: list[float], u: float) -> int:
@@ -459,19 +489,21 @@ class FastToyTextEnv(gym.Env):
     ) -> tuple[int, dict]:
         """Start an episode (``seed`` reseeds the generator, as in Gymnasium)."""
         super().reset(seed=seed)
-        self.s = self._pick(self._start, self.np_random.random())
+        if self.np_random is not self._rng:
+            self._rng = self.np_random
+            self._uniform = UniformStream(self._rng)
+        self.s = self._pick(self._start, self._uniform())
         self._t = 0
         return self.s, {}
 
     def step(self, action: int) -> tuple[int, float, bool, bool, dict]:
         """One transition: ``(next_state, reward, terminated, truncated, {})``."""
-        cum = self._cum[self.s][action]
-        u = self.np_random.random()
-        s2, r, terminated = self._out[self.s][action][self._pick(cum, u)]
+        cum, outcomes = self._model[self.s][action]
+        u = self._uniform()  # drawn for every step, as the original does
+        s2, r, terminated = outcomes[0] if cum is None else outcomes[self._pick(cum, u)]
         self.s = s2
         self._t += 1
-        limit = self.max_episode_steps
-        return s2, r, terminated, limit is not None and self._t >= limit, {}
+        return s2, r, terminated, self._t >= self._limit, {}
 
 
 # -------------------------------------------------------------- training

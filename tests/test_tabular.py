@@ -828,6 +828,42 @@ def test_fast_env_trains_identically():
     )
 
 
+def test_fast_env_follows_its_generator_and_its_time_limit():
+    fast = FastToyTextEnv(gym.make("FrozenLake-v1"))
+    with pytest.raises(gym.error.ResetNeeded, match=r"reset\(\) before step"):
+        fast.step(0)
+    slow = gym.make("FrozenLake-v1", max_episode_steps=7)
+    fast.max_episode_steps = 7
+    slow.reset(seed=1)
+    fast.reset(seed=1)
+    # a generator assigned from outside is the one the next reset reads
+    slow.unwrapped.np_random = np.random.default_rng(9)
+    fast.np_random = np.random.default_rng(9)
+    truncated = 0
+    for _ in range(40):
+        assert slow.reset()[0] == fast.reset()[0]
+        done = False
+        while not done:
+            out1, out2 = slow.step(2)[:4], fast.step(2)[:4]
+            assert out1 == out2
+            done, truncated = out1[2] or out1[3], truncated + out1[3]
+    assert truncated > 0  # some episodes ended at the 7-step limit
+    with pytest.raises(ValueError, match=r"max_episode_steps must be"):
+        fast.max_episode_steps = 0
+
+
+def test_td_step_of_a_float32_table_is_float32_arithmetic():
+    # q = -1.245911 and target -0.73226735...: float64 arithmetic rounds the new
+    # value to -1.1945466, float32 arithmetic (the table's) to -1.1945467
+    agent = QLearningAgent(2, 2, alpha=0.1, gamma=1.0)
+    agent.q_table = np.full((2, 2), -1.245911, dtype=np.float32)
+    target = -0.7322673547034516
+    agent.update(0, 0, target, 1, done=True)
+    q = np.float32(-1.245911)
+    assert agent.q_table[0, 0] == q + np.float32(0.1) * (target - q)
+    assert agent.q_table[0, 0] == np.float32(-1.1945467)
+
+
 def test_fast_env_rejects_a_non_toy_text_env():
     with pytest.raises(ValueError, match=r"env must be a toy-text environment"):
         FastToyTextEnv(gym.make("CartPole-v1"))

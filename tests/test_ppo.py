@@ -297,12 +297,12 @@ def test_train_ppo_learns_cartpole_and_stops_early():
 
 def test_the_checks_change_nothing_in_training_and_on_solved_goes_on():
     seen = []
-    kw = {"seed": 0, "total_steps": 40_960}
+    kw = {"seed": 0, "total_steps": 20_480}  # solved at 6 144, 14 336 steps to go
     run = train_ppo(gym.make("CartPole-v1"), on_solved=seen.append, **kw)
     plain = train_ppo(gym.make("CartPole-v1"), early_stop_return=None, **kw)
     a = run.history.attrs
     assert len(seen) == 1 and seen[0] is run.agent
-    assert a["stopped_early"] and a["env_steps"] == 40_960 > a["stop_env_steps"]
+    assert a["stopped_early"] and a["env_steps"] == 20_480 > a["stop_env_steps"]
     assert a["eval_steps"] == a["stop_eval_steps"]  # no check after the stop
     assert run.history["return"].tolist() == plain.history["return"].tolist()
     for k, w in plain.agent.policy.params.items():

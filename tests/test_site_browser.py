@@ -46,11 +46,29 @@ def open_page(tools, url):
     return failed_requests(tools, url)
 
 
+def _in_flight(events) -> set:
+    """The ids of the requests begun and not yet finished or failed."""
+    begun, ended = set(), set()
+    for e in events:
+        if e.get("method") == "Network.requestWillBeSent":
+            begun.add(e["params"]["requestId"])
+        elif e.get("method") in ("Network.loadingFinished", "Network.loadingFailed"):
+            ended.add(e["params"]["requestId"])
+    return begun - ended
+
+
 def failed_requests(tools, url):
     """The requests of the page at ``url`` that failed or left its origin (read
-    from the DevTools events since the page was opened)."""
-    time.sleep(0.3)
-    tools.js("1")  # collect the events that arrived meanwhile
+    from the DevTools events since the page was opened), once every request the
+    page has begun has finished or failed (at most 10 s; a request still in flight
+    then is reported)."""
+    deadline = time.monotonic() + 10
+    while True:
+        time.sleep(0.05)
+        tools.js("1")  # collect the events that arrived meanwhile
+        pending = _in_flight(tools.events)
+        if not pending or time.monotonic() > deadline:
+            break
     origin = url.split("/", 3)[:3]
     requests, failed = {}, []
     for e in tools.events:
@@ -70,6 +88,9 @@ def failed_requests(tools, url):
         elif e.get("method") == "Network.responseReceived":
             if p["response"]["status"] >= 400:
                 failed.append(f"{p['response']['url']}: HTTP {p['response']['status']}")
+    failed += [
+        f"still loading after 10 s: {requests.get(i, i)}" for i in sorted(pending)
+    ]
     return failed
 
 

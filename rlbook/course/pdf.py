@@ -313,6 +313,18 @@ def _fixed_dates(pdf: bytes) -> bytes:
     return re.sub(rb"(/(?:CreationDate|ModDate) ?\()([^)]*)\)", fix, pdf)
 
 
+def _print_view(tools: DevTools) -> None:
+    """Print media and a window as wide as the printed column (:data:`PRINT_WIDTH`)."""
+    tools.call("Emulation.setEmulatedMedia", media="print")
+    tools.call(
+        "Emulation.setDeviceMetricsOverride",
+        width=PRINT_WIDTH,
+        height=900,
+        deviceScaleFactor=1,
+        mobile=False,
+    )
+
+
 def prepare_print(tools: DevTools) -> list[list[float]]:
     """Lay the page open in ``tools`` out as it will be printed: print media,
     every ``<details>`` unfolded (:data:`UNFOLD`), the window as wide as the
@@ -328,13 +340,7 @@ def prepare_print(tools: DevTools) -> list[list[float]]:
     """
     tools.call("Emulation.setEmulatedMedia", media="print")
     tools.js(UNFOLD)
-    tools.call(
-        "Emulation.setDeviceMetricsOverride",
-        width=PRINT_WIDTH,
-        height=900,
-        deviceScaleFactor=1,
-        mobile=False,
-    )
+    _print_view(tools)
     tools.js(SETTLE)
     fitted = tools.js(FIT_MATH)
     tools.js(SETTLE)
@@ -364,6 +370,9 @@ def print_pdf(
     """
     inches, margin = PAPER["width"], PAPER["margin"]
     with serve(site) as base, chromium() as tools:
+        # the page is laid out for print from its first layout on (then unfolding
+        # and fitting change little of it: a third less work than from 1200 px)
+        _print_view(tools)
         tools.call("Page.navigate", url=base + page)
         tools.wait_for("Page.loadEventFired", timeout=timeout)
         if not tools.js(MATH_DONE):

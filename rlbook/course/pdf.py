@@ -371,7 +371,7 @@ def print_pdf(
     inches, margin = PAPER["width"], PAPER["margin"]
     with serve(site) as base, chromium() as tools:
         # the page is laid out for print from its first layout on (then unfolding
-        # and fitting change little of it: a third less work than from 1200 px)
+        # and fitting change little of it: a fifth less work than from 1200 px)
         _print_view(tools)
         tools.call("Page.navigate", url=base + page)
         tools.wait_for("Page.loadEventFired", timeout=timeout)

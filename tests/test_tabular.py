@@ -864,6 +864,23 @@ def test_td_step_of_a_float32_table_is_float32_arithmetic():
     assert agent.q_table[0, 0] == np.float32(-1.1945467)
 
 
+def test_q_learning_from_random_behaviour_finds_the_dp_path_on_every_seed():
+    """Chapter 4's off-policy demonstration (one seed there) on seeds 0-9: ten
+    episodes of uniformly random behaviour (epsilon = 1) are enough for the greedy
+    policy of the learned table to walk the DP-optimal path along the cliff."""
+    from rlbook.rollout import run_episode
+
+    cliff = FastToyTextEnv(gym.make("CliffWalking-v1"))
+    dp = value_iteration(TabularMDP.from_gymnasium(cliff, gamma=1.0))
+    dp_path = run_episode(PolicyAgent(dp.policy), cliff, seed=0, record_states=True)
+    assert dp_path.length == 13
+    for seed in range(10):
+        agent = QLearningAgent(48, 4, alpha=0.5, gamma=1.0, epsilon=1.0, seed=seed)
+        train(cliff, agent, episodes=10, seed=seed)
+        greedy = run_episode(agent, cliff, seed=seed, max_steps=100, record_states=True)
+        assert greedy.states == dp_path.states, seed
+
+
 def test_fast_env_rejects_a_non_toy_text_env():
     with pytest.raises(ValueError, match=r"env must be a toy-text environment"):
         FastToyTextEnv(gym.make("CartPole-v1"))

@@ -24,16 +24,15 @@ def site():
     return book()["out"] / "instructor"
 
 
-@pytest.mark.parametrize("name", sorted(PDF_NAMES.values()))
-def test_every_display_equation_fits_the_printed_column(name):
+@pytest.mark.parametrize("edition", sorted(PDF_NAMES))
+def test_every_display_equation_fits_the_printed_column(edition):
     """In the layout each PDF is printed from (measured by the build just before
     printing), no display equation runs past its box; exactly the ones that would
     (chapters 3 and 6 have some) are scaled down, each to at least half its size.
     """
-    layout = book()["print_layout"][name]
+    layout = book()["print_layout"][PDF_NAMES[edition]]
     rows, fitted = layout["equations"], layout["fitted"]
     # as many as the edition's chapter pages have display-math blocks
-    edition = next(e for e, pdf in PDF_NAMES.items() if pdf == name)
     pages = (book()["out"] / edition).glob("[0-9][0-9]_*.html")
     blocks = sum(p.read_text("utf-8").count('<div class="math ') for p in pages)
     assert len(rows) == blocks > 0

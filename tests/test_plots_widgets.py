@@ -13,7 +13,12 @@ from rlbook.plots import (
     plot_policy,
     plot_values,
 )
-from rlbook.widgets import FigureExplorer, discount_explorer, gridworld_gamma_explorer
+from rlbook.widgets import (
+    FigureExplorer,
+    discount_explorer,
+    figure_png,
+    gridworld_gamma_explorer,
+)
 
 
 def test_plot_values_writes_every_unmasked_number():
@@ -71,6 +76,63 @@ def test_moving_average_and_curves():
     assert len(line.get_xdata()) == 41 and line.get_xdata()[0] == 10
     plot_convergence(ax, 0.9 ** np.arange(10), rate=0.9)
     plt.close(fig)
+
+
+def _busy_figure(layout):
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(5, 3), layout=layout)
+    ax, right = fig.subplots(1, 2)
+    ax.plot(np.sin(np.linspace(0, 6, 50)), label="sin")
+    ax.set(title="a title", xlabel="$t$", ylabel="value")
+    ax.legend()
+    right.imshow(np.arange(12.0).reshape(3, 4))
+    for i in range(3):
+        right.annotate(f"{i}", (i, 1), ha="center", color="w")
+    fig.suptitle("both")
+    return fig
+
+
+def _savefig_png(fig, dpi):
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
+    return buf.getvalue()
+
+
+@pytest.mark.parametrize("layout", ["constrained", "tight", None])
+@pytest.mark.parametrize("dpi", [80, 100, 37.5])
+def test_figure_png_is_savefigs_png_and_leaves_the_figure_alone(layout, dpi):
+    fig = _busy_figure(layout)
+    canvas, before = fig.canvas, fig.dpi
+    png = figure_png(fig, dpi)
+    assert fig.canvas is canvas and fig.dpi == before
+    assert png == _savefig_png(_busy_figure(layout), dpi)
+    assert png == figure_png(fig, dpi)  # drawing it again changes nothing
+
+
+@pytest.mark.parametrize(
+    "rc",
+    [
+        {"savefig.bbox": "tight"},
+        {"savefig.facecolor": "0.5"},
+        {"savefig.transparent": True},
+    ],
+)
+def test_figure_png_follows_the_savefig_settings(rc):
+    import matplotlib
+
+    with matplotlib.rc_context(rc):
+        png = figure_png(_busy_figure("constrained"), 80)
+        assert png == _savefig_png(_busy_figure("constrained"), 80)
+    assert png != figure_png(_busy_figure("constrained"), 80)
+
+
+@pytest.mark.parametrize("dpi", [0, -80, "80", True, float("nan")])
+def test_figure_png_rejects_a_bad_dpi(dpi):
+    with pytest.raises(ValueError, match="dpi must be a positive number"):
+        figure_png(_busy_figure(None), dpi)
 
 
 def test_figure_explorer_redraws_on_change():

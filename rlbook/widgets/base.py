@@ -24,7 +24,10 @@ from collections.abc import Callable
 from typing import Any
 
 import ipywidgets as widgets
+import matplotlib
+import matplotlib.image
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 __all__ = [
@@ -43,10 +46,54 @@ RECIPE_MIME = "application/vnd.rlbook.explorer+json"
 N_FRAMES = 12
 
 
+def _saves_as_drawn() -> bool:
+    """Whether ``savefig`` would print a figure as it draws itself: the
+    ``savefig.*`` settings that change colours or crop the figure at their
+    defaults."""
+    rc = matplotlib.rcParams
+    return (
+        rc["savefig.bbox"] is None
+        and not rc["savefig.transparent"]
+        and all(
+            isinstance(rc[k], str) and rc[k] == "auto"
+            for k in ("savefig.facecolor", "savefig.edgecolor")
+        )
+    )
+
+
 def figure_png(fig: Any, dpi: int = 80) -> bytes:
-    """Render a matplotlib figure to PNG bytes (no date or version metadata)."""
+    """Render a matplotlib figure to PNG bytes (no date or version metadata).
+
+    The bytes of ``fig.savefig(buf, format="png", dpi=dpi, metadata={"Software":
+    None})``, drawn once instead of twice: for a figure with a layout engine (an
+    explorer's is constrained) ``savefig`` draws it once without rendering to lay
+    it out and again to render, while an Agg canvas lays it out and renders in one
+    draw. With ``savefig.*`` settings that crop or recolour the figure, this is
+    ``savefig`` itself. The figure keeps its canvas and dpi.
+    """
+    if not isinstance(dpi, (int, float)) or isinstance(dpi, bool) or not dpi > 0:
+        raise ValueError(f"dpi must be a positive number, got {dpi!r}")
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
+    if not _saves_as_drawn():
+        fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
+        return buf.getvalue()
+    canvas, old_dpi = fig.canvas, fig.dpi
+    agg = FigureCanvasAgg(fig)  # becomes fig's canvas until the end
+    try:
+        fig.dpi = dpi
+        agg._is_saving = True  # as during savefig (artists may ask)
+        agg.draw()
+        matplotlib.image.imsave(
+            buf,
+            agg.buffer_rgba(),
+            format="png",
+            origin="upper",
+            dpi=fig.dpi,
+            metadata={"Software": None},
+        )
+    finally:
+        fig.dpi = old_dpi
+        fig.set_canvas(canvas)
     return buf.getvalue()
 
 

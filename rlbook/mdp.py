@@ -16,6 +16,7 @@ into the first form and checks it.
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 from typing import Any
 
@@ -486,6 +487,15 @@ class Trajectory:
         return float(np.sum(self.rewards * g ** np.arange(len(self.rewards))))
 
 
+def _choice_cdfs(p: np.ndarray) -> list:
+    """The cumulative sums ``rng.choice(n, p=row)`` searches, for every row of
+    ``p`` (its last axis), as nested lists: each row's ``cumsum`` divided by its
+    last entry, as numpy's ``Generator.choice`` computes them."""
+    cdf = np.cumsum(p, axis=-1)
+    cdf /= cdf[..., -1:]
+    return cdf.tolist()
+
+
 def sample_trajectory(
     mdp: TabularMDP,
     policy: Any,
@@ -511,15 +521,23 @@ def sample_trajectory(
     rng = check_rng(rng)
     max_steps = check_int(max_steps, "max_steps", low=0)
     states, actions, rewards = [s], [], []
-    terminated = bool(mdp.terminal_mask[s])
-    for _ in range(max_steps):
-        if terminated:
-            break
-        a = int(rng.choice(mdp.n_actions, p=pi[s]))
-        s, r, terminated = mdp.sample_step(s, a, rng)
-        states.append(s)
-        actions.append(a)
-        rewards.append(r)
+    ends = mdp.terminal_mask.tolist()
+    terminated = ends[s]
+    if not terminated:
+        # the draws of rng.choice(n, p=row), one uniform each, made directly: choice
+        # divides the row's cumulative sums by their last one and returns the first
+        # index whose sum exceeds rng.random() (the same numbers, far faster)
+        action_cdf, next_cdf = _choice_cdfs(pi), _choice_cdfs(mdp.P)
+        R, draw = mdp.R.tolist(), rng.random
+        for _ in range(max_steps):
+            a = bisect.bisect_right(action_cdf[s], draw())
+            rewards.append(R[s][a])
+            s = bisect.bisect_right(next_cdf[s][a], draw())
+            states.append(s)
+            actions.append(a)
+            if ends[s]:
+                terminated = True
+                break
     return Trajectory(
         np.array(states, dtype=int),
         np.array(actions, dtype=int),

@@ -159,6 +159,49 @@ def test_sample_trajectory_stops_at_terminal_and_returns_discounted():
         sample_trajectory(chain(), [0, 0, 0], 0, -1, np.random.default_rng(0))
 
 
+def _trajectory_by_choice(mdp, pi, s, max_steps, rng):
+    """The simulation written with rng.choice, one call per draw (the reference)."""
+    states, actions, rewards = [s], [], []
+    terminated = bool(mdp.terminal_mask[s])
+    for _ in range(max_steps):
+        if terminated:
+            break
+        a = int(rng.choice(mdp.n_actions, p=pi[s]))
+        s, r, terminated = mdp.sample_step(s, a, rng)
+        states.append(s)
+        actions.append(a)
+        rewards.append(r)
+    return states, actions, rewards, terminated
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_sample_trajectory_makes_the_draws_of_rng_choice(seed):
+    # random MDPs with zero-probability outcomes, a terminal state or none, and
+    # deterministic or stochastic policies: the same episode as rng.choice gives,
+    # and the generator left where rng.choice leaves it
+    gen = np.random.default_rng(1000 + seed)
+    S, A = int(gen.integers(2, 7)), int(gen.integers(1, 4))
+    P = gen.random((S, A, S)) * (gen.random((S, A, S)) < 0.6)
+    P[..., 0] += 1e-3
+    P /= P.sum(axis=-1, keepdims=True)
+    terminal = gen.random(S) < 0.3 if seed % 2 else None
+    mdp = TabularMDP(P, gen.normal(size=(S, A)), 0.9, terminal=terminal)
+    if seed % 3 == 0:
+        policy = gen.integers(0, A, size=S)
+    else:
+        policy = gen.dirichlet(np.ones(A), size=S) * (1 - 1e-12) + 1e-12 / A
+    for start in range(S):
+        fast, slow = np.random.default_rng(seed), np.random.default_rng(seed)
+        traj = sample_trajectory(mdp, policy, start, 40, fast)
+        states, actions, rewards, terminated = _trajectory_by_choice(
+            mdp, as_policy_matrix(mdp, policy), start, 40, slow
+        )
+        assert traj.states.tolist() == states and traj.actions.tolist() == actions
+        assert traj.rewards.tolist() == rewards and traj.terminated == terminated
+        assert fast.random() == slow.random()
+    assert sample_trajectory(mdp, policy, 0, 0, fast).states.tolist() == [0]
+
+
 @pytest.mark.parametrize(
     "policy, match",
     [

@@ -15,8 +15,6 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-from rlbook.course import build_site
-
 ROOT = Path(__file__).parents[1]
 #: The environment variable naming the folder the workers of one run share.
 SHARED = "RLBOOK_TEST_SHARED"
@@ -65,4 +63,6 @@ def once_per_run(name: str, make):
 @functools.cache
 def book() -> dict:
     """``build_site``'s result for the real chapters, built once per test run."""
+    from rlbook.course import build_site  # here: conftest imports this module
+
     return once_per_run("book", lambda folder: build_site(ROOT / "notebooks", folder))

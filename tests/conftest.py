@@ -11,22 +11,33 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import shutil  # noqa: E402
 import tempfile  # noqa: E402
 
-import matplotlib  # noqa: E402
 from _book import SHARED  # noqa: E402
-from hypothesis import settings  # noqa: E402
 
-matplotlib.use("Agg")  # tests draw figures without a screen; notebooks keep inline
 
-# Property tests draw the same examples on every run, so a result never depends on
-# luck; HYPOTHESIS_PROFILE=explore draws fresh random examples instead.
-settings.register_profile("default", derandomize=True, database=None)
-settings.register_profile("explore", derandomize=False)
-settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
+def _runs_tests(config) -> bool:
+    """False in pytest-xdist's main process, which only hands the tests out."""
+    return hasattr(config, "workerinput") or not getattr(
+        config.option, "numprocesses", None
+    )
 
 
 def pytest_configure(config):
     """The run's shared folder (``_book.shared_folder``): made by the main process
-    before pytest-xdist starts its workers, which inherit its name."""
+    before pytest-xdist starts its workers, which inherit its name. In the
+    processes that run tests: matplotlib without a screen and Hypothesis's profile
+    (imported there only, so that the main process starts the workers sooner)."""
+    if _runs_tests(config):
+        import matplotlib
+        from hypothesis import settings
+
+        matplotlib.use(
+            "Agg"
+        )  # tests draw figures without a screen; notebooks keep inline
+        # Property tests draw the same examples on every run, so a result never
+        # depends on luck; HYPOTHESIS_PROFILE=explore draws fresh random examples.
+        settings.register_profile("default", derandomize=True, database=None)
+        settings.register_profile("explore", derandomize=False)
+        settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
     if not hasattr(config, "workerinput") and not os.environ.get(SHARED):
         config._rlbook_shared = tempfile.mkdtemp(prefix="rlbook-tests-")
         os.environ[SHARED] = config._rlbook_shared

@@ -30,9 +30,8 @@ def pytest_configure(config):
         import matplotlib
         from hypothesis import settings
 
-        matplotlib.use(
-            "Agg"
-        )  # tests draw figures without a screen; notebooks keep inline
+        # tests draw figures without a screen; notebooks keep inline
+        matplotlib.use("Agg")
         # Property tests draw the same examples on every run, so a result never
         # depends on luck; HYPOTHESIS_PROFILE=explore draws fresh random examples.
         settings.register_profile("default", derandomize=True, database=None)

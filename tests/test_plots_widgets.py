@@ -131,7 +131,7 @@ def test_figure_png_follows_the_savefig_settings(rc):
     assert png != figure_png(_busy_figure("constrained"), 80)
 
 
-@pytest.mark.parametrize("dpi", [0, -80, "80", True, float("nan")])
+@pytest.mark.parametrize("dpi", [0, -80, "80", True, float("nan"), float("inf")])
 def test_figure_png_rejects_a_bad_dpi(dpi):
     with pytest.raises(ValueError, match="dpi must be a positive number"):
         figure_png(_busy_figure(None), dpi)

@@ -61,7 +61,7 @@ def _saves_as_drawn() -> bool:
     )
 
 
-def figure_png(fig: Any, dpi: int = 80) -> bytes:
+def figure_png(fig: Any, dpi: float = 80) -> bytes:
     """Render a matplotlib figure to PNG bytes (no date or version metadata).
 
     The bytes of ``fig.savefig(buf, format="png", dpi=dpi, metadata={"Software":
@@ -71,7 +71,8 @@ def figure_png(fig: Any, dpi: int = 80) -> bytes:
     draw. With ``savefig.*`` settings that crop or recolour the figure, this is
     ``savefig`` itself. The figure keeps its canvas and dpi.
     """
-    if not isinstance(dpi, (int, float)) or isinstance(dpi, bool) or not dpi > 0:
+    number = isinstance(dpi, (int, float)) and not isinstance(dpi, bool)
+    if not (number and 0 < dpi < float("inf")):
         raise ValueError(f"dpi must be a positive number, got {dpi!r}")
     buf = io.BytesIO()
     if not _saves_as_drawn():

@@ -16,8 +16,10 @@ import io
 import statistics
 import time
 
+import gymnasium as gym
 import numpy as np
 
+import rlbook.envs  # noqa: F401  (registers the course's environments)
 from rlbook.envs.gridworld import example_3_5
 from rlbook.mdp import TabularMDP, as_policy_matrix, sample_trajectory
 from rlbook.timing import calibration_line
@@ -27,16 +29,8 @@ EPISODES, STEPS = 500, 50
 
 
 def robot() -> TabularMDP:
-    """A 5-cell corridor with a drift and a terminal cell, like chapter 2's."""
-    S, A = 6, 3
-    P = np.zeros((S, A, S))
-    for s in range(5):
-        for a, move in enumerate((-1, 0, 1)):
-            P[s, a, min(max(s + move, 0), 4)] += 0.8
-            P[s, a, 5 if s in (0, 4) else s] += 0.2
-    P[5, :, 5] = 1.0
-    R = np.where(np.arange(S)[:, None] == 5, 0.0, -1.0) * np.ones((S, A))
-    return TabularMDP(P, R, 0.9, terminal=np.arange(S) == 5)
+    """Chapter 2's walking robot (``rlbook/WalkingRobot-v0``) as a model."""
+    return TabularMDP.from_gymnasium(gym.make("rlbook/WalkingRobot-v0"), gamma=0.9)
 
 
 def by_choice(mdp, pi, s, max_steps, rng):
@@ -84,7 +78,7 @@ def alternate(pairs, rounds):
 def main():
     print("before:", calibration_line())
     mdp = robot()
-    policy = np.full(6, 2)
+    policy = np.zeros(mdp.n_states, dtype=int)  # always step forward
     walk = alternate(
         {
             "rng.choice loop": lambda: episodes_choice(mdp, policy),

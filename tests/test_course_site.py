@@ -12,6 +12,7 @@ import pytest
 from _book import ROOT, book
 
 from rlbook.course import chapter_info, check_cell_indices
+from rlbook.course.site import SITE_MATHJAX
 from rlbook.widgets import RECIPE_MIME
 
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
@@ -113,6 +114,9 @@ def test_site_structure(edition):
     assert (site / "searchindex.js").is_file()
     css = (site / "_static" / "rlbook.css").read_text(encoding="utf-8")
     assert "@media print" in css and "pre-wrap" in css  # printed code wraps
+    # the pages keep MathJax's menu and its assistive MathML (the print drops them)
+    chapter = (site / f"{NOTEBOOKS[0].stem}.html").read_text(encoding="utf-8")
+    assert f"window.MathJax = {json.dumps(SITE_MATHJAX)}" in chapter
     mathjax = site / "_static" / "mathjax"
     assert (mathjax / "tex-chtml-full.js").is_file()  # MathJax 3, every TeX package
     woff = mathjax / "output" / "chtml" / "fonts" / "woff-v2"

@@ -110,3 +110,53 @@ def test_inline_math_sits_on_the_text_baseline_at_1x(site):
 
     text, *math = (lowest_ink(b) for b in boxes)
     assert len(math) == 3 and math == [text] * 3, (text, math)
+
+
+#: math like the chapters': inline, display, a tag, AMS macros, text with an escape
+SAMPLE_MATH = r"""<p>With \(\gamma \in [0, 1)\), \(\pi_\theta(a \mid s)\) and
+\(\text{log\_std}\), the return is \(G_t = \sum_{k \ge 0} \gamma^k R_{t+k+1}\).</p>
+<div class="math">\[\lVert \hat q - q_* \rVert_\infty \le \tfrac{\gamma}{1 - \gamma}
+\max_s \mathbb{E}\bigl[\delta_t \mid S_t = s\bigr] \xrightarrow{k \to \infty} 0
+\tag{3.1}\]</div>
+<div class="math">\[\nabla_\theta J(\theta) = \mathbb{E}_{\pi}\Bigl[\underbrace{
+\nabla_\theta \log \pi_\theta(A \mid S)}_{\text{score}}\, \hat A\Bigr],
+\quad \mathcal{L} = \operatorname{clip}(\rho, 1 - \epsilon, 1 + \epsilon)\]</div>"""
+
+
+def test_the_print_settings_typeset_the_same_pixels(site, tmp_path):
+    """The printed page's MathJax settings (no menu, no assistive MathML) draw
+    every pixel of the math as the pages' settings do; only the hidden MathML for
+    screen readers is gone."""
+    import json
+
+    from rlbook.course.site import PRINT_MATHJAX, SITE_MATHJAX
+
+    (tmp_path / "_static").symlink_to(site / "_static")
+    for name, settings in (("site", SITE_MATHJAX), ("print", PRINT_MATHJAX)):
+        (tmp_path / f"{name}.html").write_text(
+            f"<html><head><script>window.MathJax = {json.dumps(settings)}</script>"
+            '<script defer src="_static/mathjax/tex-chtml-full.js"></script>'
+            f"</head><body>{SAMPLE_MATH}</body></html>",
+            encoding="utf-8",
+        )
+    shots, hidden = {}, {}
+    with serve(tmp_path) as base, chromium(CHROMIUM) as tools:
+        tools.call(
+            "Emulation.setDeviceMetricsOverride",
+            width=760,
+            height=400,
+            deviceScaleFactor=1,
+            mobile=False,
+        )
+        for name in ("site", "print"):
+            tools.call("Page.navigate", url=base + f"{name}.html")
+            tools.wait_for("Page.loadEventFired")
+            tools.events.clear()
+            assert tools.js(MATH_DONE)
+            hidden[name] = tools.js(
+                "[document.querySelectorAll('mjx-container').length,"
+                " document.querySelectorAll('mjx-assistive-mml').length]"
+            )
+            shots[name] = tools.call("Page.captureScreenshot", format="png")["data"]
+    assert hidden["site"] == [6, 6] and hidden["print"] == [6, 0], hidden
+    assert shots["site"] == shots["print"]

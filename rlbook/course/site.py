@@ -324,6 +324,23 @@ def _downloads(edition: str, pdf: bool) -> list[tuple[str, str, str, str]]:
     return entries
 
 
+#: MathJax's settings on the book's pages: math scaled to a fixed size, not measured
+#: against the text font (whose loading time would move the layout by fractions of
+#: a pixel). MathJax's menu and its assistive MathML for screen readers stay on.
+SITE_MATHJAX: dict[str, Any] = {"chtml": {"matchFontHeight": False}}
+#: ... and on the one page printed to the PDF, which has no use for the menu nor for
+#: the assistive MathML (an untagged PDF keeps neither, and the math is hidden from
+#: nothing): without them the print takes a tenth less time, and every printed page
+#: has the same pixels.
+PRINT_MATHJAX: dict[str, Any] = {
+    **SITE_MATHJAX,
+    "options": {
+        "enableMenu": False,
+        "menuOptions": {"settings": {"assistiveMml": False}},
+    },
+}
+
+
 def _conf(edition: str, pdf: bool = False) -> str:
     settings: dict[str, Any] = {
         "project": "rlbook",
@@ -352,9 +369,7 @@ def _conf(edition: str, pdf: bool = False) -> str:
         "myst_update_mathjax": False,
         "myst_enable_extensions": ["dollarmath", "amsmath"],
         "mathjax_path": _MATHJAX,
-        # math scaled to a fixed size, not measured against the text font (whose
-        # loading time would move the layout by fractions of a pixel)
-        "mathjax3_config": {"chtml": {"matchFontHeight": False}},
+        "mathjax3_config": SITE_MATHJAX,
         "html_theme": "sphinx_book_theme",
         "html_theme_options": {
             "use_download_button": True,
@@ -473,9 +488,16 @@ def _stage(
         nbformat.write(nbformat.from_dict(page), src / f"{stem}.ipynb")
 
 
-def _sphinx(src: Path, out: Path, doctrees: Path, builder: str = "html") -> list[str]:
+def _sphinx(
+    src: Path,
+    out: Path,
+    doctrees: Path,
+    builder: str = "html",
+    overrides: dict[str, Any] | None = None,
+) -> list[str]:
     """Build ``src`` into ``out`` with ``builder`` (a second builder reuses the
-    parsed chapters in ``doctrees``); returns Sphinx's warnings.
+    parsed chapters in ``doctrees``) and ``conf.py``'s values, less ``overrides``;
+    returns Sphinx's warnings.
 
     Raises
     ------
@@ -500,6 +522,7 @@ def _sphinx(src: Path, out: Path, doctrees: Path, builder: str = "html") -> list
                 status=status,
                 warning=warnings,
                 freshenv=builder == "html",
+                confoverrides=dict(overrides or {}),
             )
             app.build(force_all=True)
         except Exception as err:  # Sphinx raises many types; report one line
@@ -662,7 +685,13 @@ def _edition(
         from rlbook.course.pdf import print_pdf
 
         single = tmp / "single" / edition / edition
-        warnings += _sphinx(src, single, doctrees, builder="singlehtml")
+        warnings += _sphinx(
+            src,
+            single,
+            doctrees,
+            builder="singlehtml",
+            overrides={"mathjax3_config": PRINT_MATHJAX},
+        )
         _copy_mathjax(single)
         printed = print_pdf(single, "index.html", html / PDF_NAMES[edition])
         layout = {k: printed[k] for k in ("fitted", "equations")}

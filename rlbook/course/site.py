@@ -328,10 +328,9 @@ def _downloads(edition: str, pdf: bool) -> list[tuple[str, str, str, str]]:
 #: against the text font (whose loading time would move the layout by fractions of
 #: a pixel). MathJax's menu and its assistive MathML for screen readers stay on.
 SITE_MATHJAX: dict[str, Any] = {"chtml": {"matchFontHeight": False}}
-#: ... and on the one page printed to the PDF, which has no use for the menu nor for
-#: the assistive MathML (an untagged PDF keeps neither, and the math is hidden from
-#: nothing): without them the print takes a tenth less time, and every printed page
-#: has the same pixels.
+#: ... and on the one page printed to the PDF, without the menu and the assistive
+#: MathML: an untagged PDF keeps neither, the printed pages have the same pixels, and
+#: the print takes about a tenth less time.
 PRINT_MATHJAX: dict[str, Any] = {
     **SITE_MATHJAX,
     "options": {

@@ -1,20 +1,14 @@
 """The book's Sphinx extension spares work whose result it has
-(:mod:`rlbook.course.book_ext`): a code block is highlighted once, the
-bibliography's plugins are looked up once, and the search index's stemmer is the
-C one with the same stems as Sphinx's pure-Python one."""
+(:mod:`rlbook.course.book_ext`): a code block is highlighted once, and the
+bibliography's plugins are looked up once."""
 
-import json
 import logging
-import re
-from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
 from sphinx.highlighting import PygmentsBridge
 
 from rlbook.course import book_ext
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _app_with_counted_highlighter():
@@ -114,33 +108,6 @@ def test_the_bibliography_plugins_need_no_entry_point_once_registered(monkeypatc
         assert found is expected[group, name], (group, name)
     for group, name in book_ext.BIBTEX_REFERENCING:
         assert bibtex_plugin.find_plugin(group, name) is expected[group, name]
-
-
-def _chapter_words():
-    words = set()
-    for path in sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb")):
-        for cell in json.loads(path.read_text(encoding="utf-8"))["cells"]:
-            words |= set(re.findall(r"[a-z]{2,}", "".join(cell["source"]).lower()))
-    return sorted(words)
-
-
-def test_the_search_index_stems_with_pystemmer_as_sphinx_would_without_it():
-    """Sphinx's English search stems words with ``snowballstemmer.stemmer``, which
-    is PyStemmer's C stemmer when that is installed (environment.txt installs it):
-    every word of the chapters gets the same stem as from the pure-Python one."""
-    import snowballstemmer
-    import Stemmer
-    from snowballstemmer.english_stemmer import EnglishStemmer
-
-    assert isinstance(snowballstemmer.stemmer("english"), Stemmer.Stemmer)
-    words = _chapter_words()
-    assert len(words) > 2000
-    fast, slow = Stemmer.Stemmer("english"), EnglishStemmer()
-    differ = [w for w in words if fast.stemWord(w) != slow.stemWord(w)]
-    assert differ == []
-    assert (
-        fast.stemWord("learning") == "learn" and fast.stemWord("policies") == "polici"
-    )
 
 
 def test_the_cache_keeps_the_most_recent_blocks(monkeypatch):

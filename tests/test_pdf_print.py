@@ -69,6 +69,17 @@ PROBE = r"""(async () => {
 })()"""
 
 
+def _viewport(tools, width, height):
+    """A ``width`` x ``height`` window at 1x."""
+    tools.call(
+        "Emulation.setDeviceMetricsOverride",
+        width=width,
+        height=height,
+        deviceScaleFactor=1,
+        mobile=False,
+    )
+
+
 def test_inline_math_sits_on_the_text_baseline_at_1x(site):
     """At 1x, the lowest dark pixel row of the letters x, n, u set as inline math
     is the same row as that of the same letters in the text around them."""
@@ -80,13 +91,7 @@ def test_inline_math_sits_on_the_text_baseline_at_1x(site):
 
     page = "03_dynamic_programming.html"
     with serve(site) as base, chromium(CHROMIUM) as tools:
-        tools.call(
-            "Emulation.setDeviceMetricsOverride",
-            width=1280,
-            height=900,
-            deviceScaleFactor=1,
-            mobile=False,
-        )
+        _viewport(tools, 1280, 900)
         tools.call("Page.navigate", url=base + page)
         tools.wait_for("Page.loadEventFired")
         assert tools.js(MATH_DONE)
@@ -141,13 +146,7 @@ def test_the_print_settings_typeset_the_same_pixels(site, tmp_path):
         )
     shots, hidden = {}, {}
     with serve(tmp_path) as base, chromium(CHROMIUM) as tools:
-        tools.call(
-            "Emulation.setDeviceMetricsOverride",
-            width=760,
-            height=400,
-            deviceScaleFactor=1,
-            mobile=False,
-        )
+        _viewport(tools, 760, 400)
         for name in ("site", "print"):
             tools.call("Page.navigate", url=base + f"{name}.html")
             tools.wait_for("Page.loadEventFired")

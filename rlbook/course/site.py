@@ -495,8 +495,8 @@ def _sphinx(
     overrides: dict[str, Any] | None = None,
 ) -> list[str]:
     """Build ``src`` into ``out`` with ``builder`` (a second builder reuses the
-    parsed chapters in ``doctrees``) and ``conf.py``'s values, less ``overrides``;
-    returns Sphinx's warnings.
+    parsed chapters in ``doctrees``) with ``conf.py``'s values, each value in
+    ``overrides`` in place of its own; returns Sphinx's warnings.
 
     Raises
     ------

@@ -330,7 +330,7 @@ def _downloads(edition: str, pdf: bool) -> list[tuple[str, str, str, str]]:
 SITE_MATHJAX: dict[str, Any] = {"chtml": {"matchFontHeight": False}}
 #: ... and on the one page printed to the PDF, without the menu and the assistive
 #: MathML: an untagged PDF keeps neither, the printed pages have the same pixels, and
-#: the print takes about a tenth less time.
+#: the print takes less CPU (about 8% in interleaved runs).
 PRINT_MATHJAX: dict[str, Any] = {
     **SITE_MATHJAX,
     "options": {

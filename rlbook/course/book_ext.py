@@ -126,9 +126,10 @@ class _Warnings(logging.Handler):
 def _highlight_once(app: Any) -> None:
     """Make the builder's Pygments highlighter return a code block's HTML from
     :data:`_HIGHLIGHTED` when it has highlighted the same block before, with the
-    same lexer options, formatter and style (in this Sphinx run or an earlier one
-    in this process). A block whose highlighting logged a warning is not kept, so
-    that every run that highlights it warns again."""
+    same lexer options, formatter and formatter arguments (its style among them),
+    in this Sphinx run or an earlier one in this process. A block whose
+    highlighting logged a warning is not kept, so that every run that highlights
+    it warns again."""
     bridge = getattr(app.builder, "highlighter", None)
     if bridge is None or getattr(bridge, "_rlbook_once", False):
         return
@@ -137,8 +138,8 @@ def _highlight_once(app: Any) -> None:
     def highlight_block(source, lang, opts=None, force=False, location=None, **kw):
         if isinstance(source, bytes):
             source = source.decode()
-        style = bridge.formatter_args.get("style")
-        key = (bridge.dest, bridge.formatter, style, source, lang)
+        formatting = repr(sorted(bridge.formatter_args.items()))  # style and more
+        key = (bridge.dest, bridge.formatter, formatting, source, lang)
         key += (repr(sorted((opts or {}).items())), force, repr(sorted(kw.items())))
         if key in _HIGHLIGHTED:
             _HIGHLIGHTED.move_to_end(key)

@@ -190,6 +190,14 @@ EQUATIONS = """(() => {
 })()"""
 
 
+#: :class:`DevTools`'s connection. ``skip_utf8_validation``: websocket-client
+#: otherwise checks every received byte in Python before it decodes the text, which
+#: checks it again: 4-5 s of CPU for the base64 of one whole-book PDF
+#: (``benchmarks/bench_devtools.py``). A reply that is not UTF-8 still raises, in
+#: the decoding.
+_WS_OPTIONS = {"timeout": 120, "suppress_origin": True, "skip_utf8_validation": True}
+
+
 def find_chromium() -> str | None:
     """The path of ``chromium`` (or ``chromium-browser``), or None."""
     return shutil.which("chromium") or shutil.which("chromium-browser")
@@ -201,7 +209,7 @@ class DevTools:
     def __init__(self, ws_url: str) -> None:
         import websocket
 
-        self.ws = websocket.create_connection(ws_url, timeout=120, suppress_origin=True)
+        self.ws = websocket.create_connection(ws_url, **_WS_OPTIONS)
         self.next_id, self.events = 0, []
 
     def call(self, method: str, **params: Any) -> dict[str, Any]:

@@ -258,3 +258,20 @@ def test_run_elsewhere_it_finds_the_course_it_came_with(tmp_path, monkeypatch, c
     assert main(["workbook", "wb"]) == 0
     assert "open it with: jupyter lab wb/notebooks" in capsys.readouterr().out
     assert sorted(p.name for p in (tmp_path / "wb" / "notebooks").iterdir()) == CHAPTERS
+
+
+def test_the_workbook_and_check_commands_do_not_load_the_explorers():
+    """A student's first command imports what it uses: not the explorers'
+    ipywidgets and matplotlib, which only the build needs (about 3 s of CPU)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, rlbook.course, rlbook.course.workbook; "
+        "print(sorted(m for m in ('ipywidgets', 'matplotlib', 'gymnasium', "
+        "'rlbook.widgets') if m in sys.modules))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout
+    assert out.strip() == "[]"

@@ -22,7 +22,6 @@ from pathlib import Path
 from typing import Any
 
 from rlbook.course import book_refs
-from rlbook.course.book_widgets import render_recipes, static_widget_outputs
 from rlbook.course.hygiene import (
     BEGIN,
     END,
@@ -461,6 +460,8 @@ def _stage(
 ) -> None:
     import nbformat
 
+    from rlbook.course.book_widgets import static_widget_outputs
+
     (src / "_static").mkdir(parents=True)
     for asset in sorted(_STATIC.iterdir()):
         shutil.copyfile(asset, src / "_static" / asset.name)
@@ -742,6 +743,9 @@ def build_site(
     """
     import nbformat
 
+    # here, not at the top: the explorers (ipywidgets, matplotlib, the
+    # environments) are for the build only, not for `workbook` or `check`
+    from rlbook.course.book_widgets import render_recipes
     from rlbook.course.pdf import find_chromium
 
     notebooks, out = Path(notebooks), Path(out)

@@ -56,8 +56,9 @@ def _text_frame(payload: bytes) -> bytes:
 
 
 def _start() -> tuple[str, list[bytes], socket.socket]:
-    """A server for one connection: its URL, the list of the raw bytes of the
-    ``"result"`` values it answers the commands with, in turn, and its socket."""
+    """A server for one connection: its URL, the list of what it answers the
+    commands with, in turn, and its socket. An answer is the raw bytes of the
+    reply's ``"result"`` value, then, a line each, events sent after it."""
     listener = socket.create_server(("127.0.0.1", 0))
     replies: list[bytes] = []
 
@@ -84,7 +85,10 @@ def _start() -> tuple[str, list[bytes], socket.socket]:
                         break
                     command = json.loads(payload)
                     reply = b'{"id": %d, "result": ' % command["id"]
-                    conn.sendall(_text_frame(reply + replies.pop(0) + b"}"))
+                    result, *events = replies.pop(0).split(b"\n")
+                    conn.sendall(_text_frame(reply + result + b"}"))
+                    for event in events:  # sent after the reply
+                        conn.sendall(_text_frame(event))
             except (ConnectionError, OSError, IndexError):
                 pass
 
@@ -96,8 +100,8 @@ def _start() -> tuple[str, list[bytes], socket.socket]:
 
 @pytest.fixture
 def server():
-    """``(url, answer)``: ``answer(result_bytes)`` queues the raw bytes of the
-    ``"result"`` value of the reply to the next command."""
+    """``(url, answer)``: ``answer(raw)`` queues the answer to the next command
+    (:func:`_start`)."""
     url, replies, listener = _start()
     yield url, replies.append
     listener.close()
@@ -127,5 +131,26 @@ def test_a_reply_that_is_not_utf8_raises(server):
         # WebSocketPayloadException first)
         with pytest.raises((UnicodeDecodeError, websocket.WebSocketPayloadException)):
             tools.call("Runtime.evaluate")
+    finally:
+        tools.ws.close()
+
+
+def test_wait_for_reads_events_until_the_one_asked_for(server):
+    url, answer = server
+    events = [
+        {"method": "Network.requestWillBeSent", "params": {"requestId": str(i)}}
+        for i in range(300)
+    ] + [{"method": "Page.loadEventFired", "params": {}}, {"method": "Page.later"}]
+    answer(b"\n".join([b"{}", *(json.dumps(e).encode() for e in events)]))
+    tools = DevTools(url)
+    try:
+        assert tools.call("Page.navigate") == {}
+        tools.wait_for("Page.loadEventFired", timeout=30)
+        assert tools.events == events[:301]  # it stops at the event, in order
+        tools.wait_for("Page.loadEventFired", timeout=0.1)  # it had arrived
+        tools.wait_for("Page.later", timeout=30)  # still to come: read now
+        assert tools.events == events
+        with pytest.raises((TimeoutError, websocket.WebSocketTimeoutException)):
+            tools.wait_for("Page.never", timeout=0.2)
     finally:
         tools.ws.close()

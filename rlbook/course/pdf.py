@@ -227,14 +227,18 @@ class DevTools:
             self.events.append(msg)
 
     def wait_for(self, method: str, timeout: float = 60) -> None:
-        """Wait until the event ``method`` has arrived."""
+        """Wait until the event ``method`` has arrived (or had already)."""
+        if any(e.get("method") == method for e in self.events):
+            return
         deadline = time.monotonic() + timeout
         try:
             while time.monotonic() < deadline:
-                if any(e.get("method") == method for e in self.events):
-                    return
                 self.ws.settimeout(max(0.1, deadline - time.monotonic()))
-                self.events.append(json.loads(self.ws.recv()))
+                event = json.loads(self.ws.recv())
+                self.events.append(event)
+                # only the new one: loading the book brings a thousand events and more
+                if event.get("method") == method:
+                    return
         finally:
             self.ws.settimeout(120)
         raise TimeoutError(method)

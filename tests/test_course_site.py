@@ -3,6 +3,7 @@ no answer in the student edition, explorers, the whole-book PDFs (one build per
 test run in ``_book.book()``; the one more build that determinism needs is in
 test_course_build_twice.py)."""
 
+import functools
 import json
 import re
 from html.parser import HTMLParser
@@ -43,6 +44,18 @@ class Page(HTMLParser):
             self.chunks.append(data)
 
 
+@functools.cache
+def parsed(html) -> Page:
+    """The built page at ``html`` (a path), parsed once: up to five tests read each
+    page, and parsing every page of both editions once takes 1-2 s. The tests
+    only read what it returns."""
+    return Page(html.read_text(encoding="utf-8"))
+
+
+def teardown_module():
+    parsed.cache_clear()
+
+
 def course(path):
     return json.loads(path.read_text(encoding="utf-8"))
 
@@ -58,8 +71,7 @@ def pages(edition):
 
 
 def page_of(edition, path):
-    html = (book()["out"] / edition / f"{path.stem}.html").read_text(encoding="utf-8")
-    return Page(html)
+    return parsed(book()["out"] / edition / f"{path.stem}.html")
 
 
 def answer_lines(nb, min_len=12):
@@ -126,7 +138,7 @@ def test_site_structure(edition):
 
 @pytest.mark.parametrize("edition", EDITIONS)
 def test_front_page_lists_every_chapter_with_summary_and_runtime(edition):
-    front = Page((book()["out"] / edition / "index.html").read_text(encoding="utf-8"))
+    front = parsed(book()["out"] / edition / "index.html")
     text = " ".join(front.text.split())
     hrefs = [a.get("href", "") for t, a in front.tags if t == "a"]
     for path in NOTEBOOKS:
@@ -175,7 +187,7 @@ def test_every_local_link_resolves(edition):
     site = book()["out"] / edition
     missing = []
     for html in pages(edition):
-        for _tag, attrs in Page(html.read_text(encoding="utf-8")).tags:
+        for _tag, attrs in parsed(html).tags:
             for key in ("href", "src"):
                 url = attrs.get(key)
                 if not url or url.startswith(("#", "data:", "mailto:")):
@@ -201,7 +213,7 @@ def test_no_page_loads_anything_remote(edition):
     found = []
     for html in pages(edition):
         text = html.read_text(encoding="utf-8")
-        for tag, attrs in Page(text).tags:
+        for tag, attrs in parsed(html).tags:
             urls = [attrs.get("src"), attrs.get("data"), attrs.get("poster")]
             if tag == "link":
                 urls.append(attrs.get("href"))
@@ -273,7 +285,7 @@ def explorer_outputs(nb):
 def test_explorers_are_static_figures_or_scrubbers(path):
     outputs = explorer_outputs(course(path))
     raw = (book()["out"] / "student" / f"{path.stem}.html").read_text(encoding="utf-8")
-    page = Page(raw)
+    page = page_of("student", path)
     boxes = [
         a
         for t, a in page.tags

@@ -70,8 +70,9 @@ def main() -> None:
     frame = reply_frame(args.megabytes)
     print(f"calibration: sum(range(1000000)) = {calibration_ms():.1f} ms")
     print(f"one reply of {len(frame) / 1e6:.1f} MB, {args.repeat} receives each")
+    skip = _WS_OPTIONS["skip_utf8_validation"]
     settings = {
-        "DevTools (skip_utf8_validation=True)": _WS_OPTIONS["skip_utf8_validation"],
+        f"DevTools (skip_utf8_validation={skip})": skip,
         "websocket-client's default": False,
     }
     times = {name: [] for name in settings}
